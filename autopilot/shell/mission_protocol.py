@@ -1,0 +1,450 @@
+"""The MAVLink mission protocol, vehicle side (SPEC mission.md; MAVLINK_REQUIREMENTS.md §4 and §7).
+
+:class:`MissionProtocol` has no sockets and no clock of its own: the shell feeds it decoded pymavlink
+messages with the peer they came from and the wall-clock time (protocol retries are wall-clock,
+ARCHITECTURE.md "Time"), and sends what it returns. Each returned pair is ``(peer, message)``: the
+peer a message came from, or :data:`BROADCAST` for "every ground-station link". Messages are unpacked
+pymavlink message objects; the shell packs them with its own per-link ``MAVLink`` object.
+
+Upload (GCS -> vehicle):
+  - MISSION_COUNT -> MISSION_REQUEST_INT(0) addressed to the sender's sysid/compid; items requested in
+    order, always with MISSION_REQUEST_INT (MAVSDK refuses MISSION_REQUEST from non-ArduPilot
+    vehicles; MAVProxy answers both); MISSION_ITEM_INT and legacy MISSION_ITEM both accepted.
+  - An out-of-sequence or duplicate item is dropped and the expected seq re-requested at once, unless
+    it was requested less than ``rerequest_holdoff_s`` ago (a late duplicate of the previous item
+    would otherwise double every later request); the timeout retry covers that case.
+  - Each item is validated (:func:`autopilot.mission.items.validate_item`); a rejection sends
+    MISSION_ACK with the specific MAV_MISSION_RESULT (plus a STATUSTEXT naming it) and ends the upload.
+  - Items are staged; ``on_mission_replaced(items)`` is called only after the last one is accepted,
+    then MISSION_ACK ACCEPTED. If the callback raises MissionItemError, its result is sent instead and
+    the old mission stays.
+  - No answer within ``item_timeout_s`` (0.25 s) -> the request is resent, at most ``max_retries`` (5)
+    times; then the upload is given up (MISSION_ACK OPERATION_CANCELLED, old mission kept).
+  - A repeated MISSION_COUNT from the uploading peer restarts the upload (MAVSDK resends it).
+  - The final item resent after completion (our ACK was lost) -> MISSION_ACK ACCEPTED again.
+  - MISSION_ACK with an error type from the uploader cancels the upload (old mission kept), no reply.
+  - MISSION_COUNT from another peer while an upload runs -> MISSION_ACK DENIED to it.
+  - MISSION_COUNT 0 clears the mission (``on_clear()``) and is ACKed ACCEPTED.
+  - count > ``max_items`` -> NO_SPACE; FENCE/RALLY (or any non-MISSION type) uploads -> UNSUPPORTED.
+  - MISSION_WRITE_PARTIAL_LIST (MAVProxy ``wp update``) -> UNSUPPORTED: only whole, atomic uploads.
+  A peer is identified by ``(peer, sysid, compid)``: several ground stations on one link stay apart.
+
+Download (vehicle -> GCS), stateless per request (MAVProxy asks for several seqs at once):
+  - MISSION_REQUEST_LIST -> MISSION_COUNT(len(mission)) to the requester; for FENCE/RALLY: count 0.
+  - MISSION_REQUEST_INT(seq) -> MISSION_ITEM_INT; legacy MISSION_REQUEST(seq) -> MISSION_ITEM (float
+    degrees for global frames); seq >= count -> MISSION_ACK INVALID_SEQUENCE.
+  - Items go back exactly as uploaded: frame, command, params, x, y, z, autocontinue and also the
+    ``current`` flag as uploaded (the active item is reported by MISSION_CURRENT, not by re-flagging).
+  - The GCS's final MISSION_ACK is ignored.
+
+Clear and set current:
+  - MISSION_CLEAR_ALL (MISSION or ALL) -> ``on_clear()`` and MISSION_ACK ACCEPTED; FENCE/RALLY -> UNSUPPORTED.
+  - MISSION_SET_CURRENT(seq) -> ``on_set_current(seq)``; on success MISSION_CURRENT is broadcast, built by
+    the ``mission_current`` callback (the shell fills seq, total, mission_state, mission_mode from the
+    core's status); on failure a STATUSTEXT goes to the requester. (The command form,
+    MAV_CMD_DO_SET_MISSION_CURRENT, is the command handler's: it needs a COMMAND_ACK.)
+
+Messages not addressed to this vehicle (target_system not ours nor 0, target_component not ours nor 0)
+are ignored.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Final, Protocol
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.mission.items import (
+    MissionItem,
+    MissionItemError,
+    MissionResult,
+    MissionType,
+    validate_item,
+)
+
+log = logging.getLogger(__name__)
+
+
+class _Broadcast:
+    """Marker peer: send the message on every ground-station link."""
+
+    _instance: _Broadcast | None = None
+
+    def __new__(cls) -> _Broadcast:
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "BROADCAST"
+
+
+BROADCAST: Final = _Broadcast()
+"""The peer value meaning "every ground-station link" in the (peer, message) lists the protocols return."""
+
+Outgoing = list[tuple[Hashable, mavlink2.MAVLink_message]]
+
+MAV_SEVERITY_ERROR: Final = 3
+MAV_SEVERITY_WARNING: Final = 4
+MAV_SEVERITY_INFO: Final = 6
+STATUSTEXT_MAX_LEN: Final = 50
+
+DEFAULT_ITEM_TIMEOUT_S: Final = 0.25
+"""SPEC mission.md: 250 ms per item request."""
+DEFAULT_MAX_RETRIES: Final = 5
+DEFAULT_MAX_ITEMS: Final = 10_000
+DEFAULT_REREQUEST_HOLDOFF_S: Final = 0.05
+
+
+class SetCurrentVerdict(Protocol):
+    """What ``on_set_current`` may return instead of a bool (e.g. autopilot.modes.CommandResult)."""
+
+    @property
+    def accepted(self) -> bool: ...
+
+    @property
+    def reason(self) -> str: ...
+
+
+def make_mav(sysid: int, compid: int) -> mavlink2.MAVLink:
+    """A pymavlink MAVLink object used only to build message objects (it never writes)."""
+    return mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+
+
+def statustext(mav: mavlink2.MAVLink, severity: int, text: str) -> mavlink2.MAVLink_message:
+    """A STATUSTEXT; ``text`` is cut to the field's 50 characters (ASCII, unknown characters as '?')."""
+    data = text.encode("ascii", errors="replace")[:STATUSTEXT_MAX_LEN]
+    return mav.statustext_encode(severity, data)
+
+
+def is_for_us(msg: Any, sysid: int, compid: int) -> bool:
+    """True if ``msg`` has no target, or targets our sysid (or 0) and our compid (or 0)."""
+    ts = getattr(msg, "target_system", None)
+    if ts is not None and ts not in (0, sysid):
+        return False
+    tc = getattr(msg, "target_component", None)
+    return tc is None or tc in (0, compid)
+
+
+_Owner = tuple[Hashable, int, int]
+
+
+@dataclass(slots=True)
+class _Upload:
+    owner: _Owner
+    count: int
+    last_request_s: float
+    items: list[MissionItem] = field(default_factory=list)
+    retries: int = 0
+
+    @property
+    def expected_seq(self) -> int:
+        return len(self.items)
+
+
+@dataclass(frozen=True, slots=True)
+class _Completed:
+    owner: _Owner
+    last_item: MissionItem
+
+
+class MissionProtocol:
+    """The vehicle side of the mission protocol (see the module docstring for the behaviour).
+
+    Callbacks (all called from handle()/poll(), i.e. from the shell's loop):
+      - ``on_mission_replaced(items)``: a complete, validated upload (items seq 0..n-1, as uploaded);
+        may raise MissionItemError to refuse it (its ``result`` is sent, old mission kept).
+      - ``get_mission()``: the active mission, for downloads.
+      - ``on_clear()``: MISSION_CLEAR_ALL or an upload of count 0.
+      - ``on_set_current(seq)``: MISSION_SET_CURRENT; a bool or an object with ``accepted``/``reason``.
+      - ``mission_current()``: builds the MISSION_CURRENT to broadcast after a successful set-current
+        (with the core's state). If omitted, one with seq, total and mission_state UNKNOWN(0) is built.
+    """
+
+    MESSAGE_TYPES: Final = frozenset(
+        {
+            "MISSION_COUNT",
+            "MISSION_ITEM_INT",
+            "MISSION_ITEM",
+            "MISSION_ACK",
+            "MISSION_REQUEST_LIST",
+            "MISSION_REQUEST_INT",
+            "MISSION_REQUEST",
+            "MISSION_CLEAR_ALL",
+            "MISSION_SET_CURRENT",
+            "MISSION_WRITE_PARTIAL_LIST",
+        }
+    )
+    """The message types :meth:`handle` acts on (others return [])."""
+
+    def __init__(
+        self,
+        sysid: int,
+        compid: int,
+        on_mission_replaced: Callable[[list[MissionItem]], None],
+        get_mission: Callable[[], Sequence[MissionItem]],
+        on_clear: Callable[[], None],
+        on_set_current: Callable[[int], bool | SetCurrentVerdict],
+        *,
+        mission_current: Callable[[], mavlink2.MAVLink_message] | None = None,
+        mav: mavlink2.MAVLink | None = None,
+        item_timeout_s: float = DEFAULT_ITEM_TIMEOUT_S,
+        max_retries: int = DEFAULT_MAX_RETRIES,
+        max_items: int = DEFAULT_MAX_ITEMS,
+        rerequest_holdoff_s: float = DEFAULT_REREQUEST_HOLDOFF_S,
+    ) -> None:
+        if not (math.isfinite(item_timeout_s) and item_timeout_s > 0):
+            raise ValueError(f"item_timeout_s must be > 0, got {item_timeout_s!r}")
+        if max_retries < 0:
+            raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
+        if not 1 <= max_items <= 65535:
+            raise ValueError(f"max_items must be in 1..65535 (uint16 seq), got {max_items!r}")
+        self.sysid = sysid
+        self.compid = compid
+        self._on_mission_replaced = on_mission_replaced
+        self._get_mission = get_mission
+        self._on_clear = on_clear
+        self._on_set_current = on_set_current
+        self._mission_current = mission_current
+        self._mav = mav if mav is not None else make_mav(sysid, compid)
+        self.item_timeout_s = item_timeout_s
+        self.max_retries = max_retries
+        self.max_items = max_items
+        self.rerequest_holdoff_s = rerequest_holdoff_s
+        self._upload: _Upload | None = None
+        self._completed: _Completed | None = None
+        self._handlers: dict[str, Callable[[Any, _Owner, float], Outgoing]] = {
+            "MISSION_COUNT": self._handle_count,
+            "MISSION_ITEM_INT": self._handle_item,
+            "MISSION_ITEM": self._handle_item,
+            "MISSION_ACK": self._handle_ack,
+            "MISSION_REQUEST_LIST": self._handle_request_list,
+            "MISSION_REQUEST_INT": self._handle_request,
+            "MISSION_REQUEST": self._handle_request,
+            "MISSION_CLEAR_ALL": self._handle_clear_all,
+            "MISSION_SET_CURRENT": self._handle_set_current,
+            "MISSION_WRITE_PARTIAL_LIST": self._handle_partial_write,
+        }
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def upload_in_progress(self) -> bool:
+        return self._upload is not None
+
+    def handle(self, msg: Any, peer: Hashable, now_s: float) -> Outgoing:
+        """Act on one decoded message from ``peer`` at wall-clock ``now_s``; return what to send."""
+        handler = self._handlers.get(msg.get_type())
+        if handler is None or not is_for_us(msg, self.sysid, self.compid):
+            return []
+        out = self._give_up_if_dead(now_s)
+        owner: _Owner = (peer, int(msg.get_srcSystem()), int(msg.get_srcComponent()))
+        out.extend(handler(msg, owner, now_s))
+        return out
+
+    def poll(self, now_s: float) -> Outgoing:
+        """Retries and timeouts of a running upload; call often (every loop pass is fine)."""
+        return self._expire(now_s)
+
+    # ------------------------------------------------------------------ upload
+    def _expire(self, now_s: float) -> Outgoing:
+        """poll(): resend the pending request after a timeout, or give up after max_retries."""
+        up = self._upload
+        if up is None or now_s - up.last_request_s < self.item_timeout_s:
+            return []
+        if up.retries >= self.max_retries:
+            return self._give_up(up)
+        up.retries += 1
+        return [self._request(up, now_s)]
+
+    def _give_up_if_dead(self, now_s: float) -> Outgoing:
+        """handle(): end an upload that poll() would have given up by now (no retries sent from here)."""
+        up = self._upload
+        if up is None:
+            return []
+        if now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.item_timeout_s:
+            return []
+        return self._give_up(up)
+
+    def _give_up(self, up: _Upload) -> Outgoing:
+        self._upload = None
+        log.warning(
+            "mission upload from %s stalled at item %d/%d after %d retries: given up, old mission kept",
+            up.owner, up.expected_seq, up.count, up.retries,
+        )
+        return [
+            self._ack(up.owner, MissionResult.OPERATION_CANCELLED),
+            self._text(up.owner, MAV_SEVERITY_WARNING, f"Mission upload timed out at item {up.expected_seq}"),
+        ]
+
+    def _handle_count(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        mission_type = int(getattr(msg, "mission_type", 0))
+        count = int(msg.count)
+        if mission_type != MissionType.MISSION:
+            return [self._ack(owner, MissionResult.UNSUPPORTED, mission_type)]
+        up = self._upload
+        if up is not None and up.owner != owner:
+            log.info("mission upload from %s denied: upload from %s in progress", owner, up.owner)
+            return [self._ack(owner, MissionResult.DENIED)]
+        self._upload = None
+        if count > self.max_items:
+            return [
+                self._ack(owner, MissionResult.NO_SPACE),
+                self._text(owner, MAV_SEVERITY_WARNING, f"Mission of {count} items: max {self.max_items}"),
+            ]
+        if count == 0:
+            self._completed = None
+            self._on_clear()
+            log.info("mission cleared by an upload of 0 items from %s", owner)
+            return [self._ack(owner, MissionResult.ACCEPTED)]
+        self._completed = None
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s)
+        return [self._request(self._upload, now_s)]
+
+    def _handle_item(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        up = self._upload
+        if up is None or up.owner != owner:
+            return self._maybe_reack(msg, owner)
+        seq = int(msg.seq)
+        if seq != up.expected_seq:
+            if now_s - up.last_request_s >= self.rerequest_holdoff_s:
+                return [self._request(up, now_s)]
+            return []
+        try:
+            if msg.get_type() == "MISSION_ITEM":
+                item = MissionItem.from_float_message(msg)
+            else:
+                item = MissionItem.from_int_message(msg)
+            validate_item(item)
+        except MissionItemError as e:
+            return self._reject(up, e)
+        up.items.append(item)
+        up.retries = 0
+        if up.expected_seq < up.count:
+            return [self._request(up, now_s)]
+        # the last item: commit atomically
+        self._upload = None
+        items = list(up.items)
+        try:
+            self._on_mission_replaced(items)
+        except MissionItemError as e:
+            return self._reject(up, e)
+        self._completed = _Completed(owner=owner, last_item=item)
+        log.info("mission of %d items uploaded by %s", len(items), owner)
+        return [self._ack(owner, MissionResult.ACCEPTED)]
+
+    def _maybe_reack(self, msg: Any, owner: _Owner) -> Outgoing:
+        """The final item again after completion (our ACCEPTED was lost): ACK again; other strays: ignore."""
+        done = self._completed
+        if done is None or done.owner != owner or int(msg.seq) != done.last_item.seq:
+            return []
+        try:
+            if msg.get_type() == "MISSION_ITEM":
+                item = MissionItem.from_float_message(msg)
+            else:
+                item = MissionItem.from_int_message(msg)
+        except MissionItemError:
+            return []
+        if not _same_item(item, done.last_item):
+            return []
+        return [self._ack(owner, MissionResult.ACCEPTED)]
+
+    def _reject(self, up: _Upload, e: MissionItemError) -> Outgoing:
+        self._upload = None
+        log.warning("mission upload from %s rejected (%s): %s", up.owner, e.result.name, e)
+        return [
+            self._ack(up.owner, e.result),
+            self._text(up.owner, MAV_SEVERITY_WARNING, f"Mission rejected: {e.result.name} {e.message}"),
+        ]
+
+    def _handle_partial_write(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        """Partial updates would break atomic replacement: refused (the GCS uploads the whole mission)."""
+        mission_type = int(getattr(msg, "mission_type", 0))
+        return [
+            self._ack(owner, MissionResult.UNSUPPORTED, mission_type),
+            self._text(owner, MAV_SEVERITY_WARNING, "Partial mission update unsupported: upload all"),
+        ]
+
+    def _handle_ack(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        up = self._upload
+        if up is not None and up.owner == owner and int(msg.type) != MissionResult.ACCEPTED:
+            self._upload = None
+            log.info("mission upload cancelled by %s (MISSION_ACK %d): old mission kept", owner, int(msg.type))
+        return []
+
+    # ------------------------------------------------------------------ download
+    def _handle_request_list(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        mission_type = int(getattr(msg, "mission_type", 0))
+        count = len(self._get_mission()) if mission_type == MissionType.MISSION else 0
+        return [(owner[0], self._mav.mission_count_encode(owner[1], owner[2], count, mission_type))]
+
+    def _handle_request(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        mission_type = int(getattr(msg, "mission_type", 0))
+        seq = int(msg.seq)
+        mission = self._get_mission() if mission_type == MissionType.MISSION else ()
+        if not 0 <= seq < len(mission):
+            return [self._ack(owner, MissionResult.INVALID_SEQUENCE, mission_type)]
+        item = mission[seq]
+        if msg.get_type() == "MISSION_REQUEST":
+            fields = item.float_fields()
+            fields["seq"] = seq
+            reply = self._mav.mission_item_encode(owner[1], owner[2], **fields)
+        else:
+            fields = item.int_fields()
+            fields["seq"] = seq
+            reply = self._mav.mission_item_int_encode(owner[1], owner[2], **fields)
+        return [(owner[0], reply)]
+
+    # ------------------------------------------------------------------ clear / set current
+    def _handle_clear_all(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        mission_type = int(getattr(msg, "mission_type", 0))
+        if mission_type not in (MissionType.MISSION, MissionType.ALL):
+            return [self._ack(owner, MissionResult.UNSUPPORTED, mission_type)]
+        self._completed = None
+        self._on_clear()
+        log.info("mission cleared by %s", owner)
+        return [self._ack(owner, MissionResult.ACCEPTED, mission_type)]
+
+    def _handle_set_current(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
+        seq = int(msg.seq)
+        total = len(self._get_mission())
+        if not 0 <= seq < total:
+            return [self._text(owner, MAV_SEVERITY_WARNING, f"Set current item {seq} failed: mission has {total}")]
+        verdict = self._on_set_current(seq)
+        if isinstance(verdict, bool):
+            accepted, reason = verdict, "refused"
+        else:
+            accepted, reason = verdict.accepted, verdict.reason
+        if not accepted:
+            return [self._text(owner, MAV_SEVERITY_WARNING, f"Set current item {seq} failed: {reason}")]
+        if self._mission_current is not None:
+            current = self._mission_current()
+        else:
+            current = self._mav.mission_current_encode(seq, total, 0, 0)
+        return [(BROADCAST, current)]
+
+    # ------------------------------------------------------------------ message builders
+    def _request(self, up: _Upload, now_s: float) -> tuple[Hashable, mavlink2.MAVLink_message]:
+        up.last_request_s = now_s
+        peer, sysid, compid = up.owner
+        return (peer, self._mav.mission_request_int_encode(sysid, compid, up.expected_seq, MissionType.MISSION))
+
+    def _ack(
+        self, owner: _Owner, result: int, mission_type: int = MissionType.MISSION
+    ) -> tuple[Hashable, mavlink2.MAVLink_message]:
+        peer, sysid, compid = owner
+        return (peer, self._mav.mission_ack_encode(sysid, compid, int(result), int(mission_type)))
+
+    def _text(self, owner: _Owner, severity: int, text: str) -> tuple[Hashable, mavlink2.MAVLink_message]:
+        return (owner[0], statustext(self._mav, severity, text))
+
+
+def _same_item(a: MissionItem, b: MissionItem) -> bool:
+    """Field equality where NaN equals NaN (params are NaN for "default")."""
+    return a.int_fields().keys() == b.int_fields().keys() and all(
+        va == vb or (isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb))
+        for va, vb in zip(a.int_fields().values(), b.int_fields().values(), strict=True)
+    )
