@@ -1,0 +1,57 @@
+"""The state estimate from a simulator frame (issue 4: ground truth stands in for the estimator for now).
+
+:func:`state_from_frame` reads ``HIL_STATE_QUATERNION`` (the simulator's ground truth) and the
+accelerometer of ``HIL_SENSOR``, converting MAVLink wire units to SI once, here:
+
+- position: latitude/longitude (degE7) and altitude (mm AMSL) -> NED metres around ``origin`` (the EKF
+  origin: the first frame's position, see :class:`autopilot.core.AutopilotCore`) with
+  :func:`autopilot.frames.ned_from_geodetic`; the wire quantisation is 1e-7 deg (about 1.1 cm north,
+  0.75 cm east at 47 deg) and 1 mm;
+- velocity: cm/s NED -> m/s (quantised to 1 cm/s);
+- attitude: the FRD-to-NED quaternion (w, x, y, z), renormalised (float32 on the wire);
+- body rates: rad/s FRD (float32);
+- specific force: HIL_SENSOR xacc, yacc, zacc in m/s^2 FRD (noisy when the sim's noise is on).
+
+Pure: no I/O, no clocks.
+"""
+
+from __future__ import annotations
+
+from autopilot.frames import GeoPoint, Vec3, ned_from_geodetic, quat_normalize
+from autopilot.hil import HilStateQuaternion, SimFrame
+from autopilot.types import VehicleState
+
+DEG_E7 = 1e-7
+"""Degrees per degE7 unit."""
+MM = 1e-3
+CM_S = 1e-2
+
+
+def geodetic_of(state: HilStateQuaternion) -> tuple[float, float, float]:
+    """(lat_deg, lon_deg, alt_m AMSL) of a HIL_STATE_QUATERNION."""
+    return (state.lat * DEG_E7, state.lon * DEG_E7, state.alt * MM)
+
+
+def origin_of(frame: SimFrame) -> GeoPoint:
+    """The geodetic position of a frame's ground truth, as an origin for :func:`state_from_frame`."""
+    lat, lon, alt = geodetic_of(frame.state)
+    return GeoPoint(lat, lon, alt)
+
+
+def state_from_frame(frame: SimFrame, origin: GeoPoint) -> VehicleState:
+    """The vehicle state (SI, NED around ``origin``) carried by one frame; time is the frame's time_usec."""
+    s = frame.state
+    lat, lon, alt = geodetic_of(s)
+    pos: Vec3 = ned_from_geodetic(origin, lat, lon, alt)
+    vel: Vec3 = (s.vx * CM_S, s.vy * CM_S, s.vz * CM_S)
+    q = s.attitude_quaternion
+    quat = quat_normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+    imu = frame.sensor
+    return VehicleState(
+        time_s=frame.time_usec * 1e-6,
+        pos_ned_m=pos,
+        vel_ned_m_s=vel,
+        q_ned_frd=quat,
+        rate_frd_rad_s=(float(s.rollspeed), float(s.pitchspeed), float(s.yawspeed)),
+        specific_force_frd_m_s2=(float(imu.xacc), float(imu.yacc), float(imu.zacc)),
+    )
