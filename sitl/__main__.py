@@ -1,0 +1,303 @@
+"""``python -m sitl``: the simulator process (entry point: parse, wire, run).
+
+Commands (the first argument; ``serve`` when it is omitted, so ``python -m sitl --speed max`` serves):
+
+- ``serve``: the lockstep server of :mod:`sitl.lockstep` on UDP ``127.0.0.1:4560 + N``.
+- ``demo``: the scripted flight of :mod:`sitl.scenario`, in-process, printed as a table.
+
+A new command is one more entry in :data:`COMMANDS` (name -> help, options, run).
+
+Exit codes: 0 after a clean stop (SIGINT/SIGTERM or ``--max-time``), 2 for bad input (an option,
+the airframe file, a port in use) with one error line naming the option or key and the value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import NoReturn
+
+import numpy as np
+
+from autopilot.frames import DEFAULT_HOME, GeoPoint, Vec3
+from autopilot.vehicle import AirframeError, load_airframe
+
+PROG = "python -m sitl"
+log = logging.getLogger("sitl")
+
+
+class UsageError(Exception):
+    """Bad input: printed as one ``sitl: error: ...`` line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"sitl: error: {message} (see {self.prog} --help)\n")
+
+
+# ---- argument types: each raises ArgumentTypeError with the value in the message -------------------------
+
+def _floats(text: str, n: int, what: str) -> list[float]:
+    parts = text.split(",")
+    if len(parts) != n:
+        raise argparse.ArgumentTypeError(f"expected {what} ({n} comma-separated numbers), got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what} (numbers), got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def _home(text: str) -> GeoPoint:
+    lat, lon, alt = _floats(text, 3, "LAT,LON,ALT")
+    try:
+        return GeoPoint(lat, lon, alt)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} in {text!r}") from None
+
+
+def _vec3(text: str) -> Vec3:
+    n, e, d = _floats(text, 3, "N,E,D in m/s")
+    return (n, e, d)
+
+
+def _gust(text: str) -> tuple[float, float, Vec3]:
+    start, duration, n, e, d = _floats(text, 5, "START,DURATION,N,E,D (s, s, m/s)")
+    if start < 0.0 or duration <= 0.0:
+        raise argparse.ArgumentTypeError(f"START must be >= 0 and DURATION > 0 s, got {text!r}")
+    return (start, duration, (n, e, d))
+
+
+def _number(text: str, lo: float, hi: float, lo_open: bool = False) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+    return v
+
+
+def _positive(text: str) -> float:
+    return _number(text, 0.0, 1e9, lo_open=True)
+
+
+def _nonnegative(text: str) -> float:
+    return _number(text, 0.0, 1e6)
+
+
+def _int_in(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range [{lo}, {hi}]")
+        return v
+    return parse
+
+
+def _speed(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        return _positive(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected 'max' or a factor > 0 (1 = real time), got {text!r}") from None
+
+
+# ---- serve ------------------------------------------------------------------------------------------------
+
+def configure_serve(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--instance", type=_int_in(0, 60975), default=0, metavar="N",
+                   help="instance number: listen on UDP 4560+N (default 0)")
+    p.add_argument("--port", type=_int_in(0, 65535), default=None, metavar="P",
+                   help="listen on this UDP port instead of 4560+N (0: any free port, logged)")
+    p.add_argument("--bind", default="127.0.0.1", metavar="ADDR", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="1|K|max",
+                   help="pace to K x real time, or 'max' for no pacing (default 1); the flight is the same")
+    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, metavar="S",
+                   help="seed of all randomness (default 0)")
+    p.add_argument("--home", type=_home, default=DEFAULT_HOME, metavar="LAT,LON,ALT",
+                   help="geodetic origin, degrees and m AMSL (default 47.397742,8.545594,488)")
+    p.add_argument("--airframe", type=Path, default=None, metavar="FILE",
+                   help="airframe TOML file (default: the paper's quad_x_paper)")
+    p.add_argument("--wind", type=_vec3, default=(0.0, 0.0, 0.0), metavar="N,E,D", help="mean wind, m/s NED")
+    p.add_argument("--turbulence", type=_nonnegative, default=0.0, metavar="SIGMA",
+                   help="Dryden turbulence intensity (horizontal sigma, m/s); 0 = none")
+    p.add_argument("--gust", type=_gust, action="append", default=[], metavar="START,DURATION,N,E,D",
+                   help="a 1-cosine gust: start s, duration s, peak m/s NED (repeatable)")
+    p.add_argument("--frame-rate", type=_positive, default=500.0, metavar="HZ",
+                   help="lockstep frames per simulated second (default 500)")
+    p.add_argument("--physics-rate", type=_positive, default=1000.0, metavar="HZ",
+                   help="RK4 steps per simulated second, a multiple of the frame rate (default 1000)")
+    p.add_argument("--no-noise", action="store_true", help="exact sensors: no noise, no bias")
+    p.add_argument("--log", type=Path, default=None, metavar="FILE",
+                   help="write ground truth, commands and sensors per frame (CSV) to FILE")
+    p.add_argument("--timeout-ms", type=_positive, default=100.0, metavar="MS",
+                   help="resend the frame when no reply came within MS wall-clock ms (default 100)")
+    p.add_argument("--max-time", type=_positive, default=None, metavar="S",
+                   help="stop after S simulated seconds")
+    p.add_argument("--on-new-peer", choices=("reset", "continue"), default="reset",
+                   help="when a new autopilot address takes over from a silent one: reset the plant "
+                        "(default) or continue the flight")
+    p.add_argument("--pin-cpu", type=_int_in(0, 4095), default=None, metavar="K",
+                   help="pin this process to CPU K (os.sched_setaffinity)")
+
+
+def frame_period_usec(frame_rate_hz: float, physics_rate_hz: float) -> int:
+    """Frame period in us: whole microseconds and a whole number of physics periods, else UsageError."""
+    frame = 1e6 / frame_rate_hz
+    physics = 1e6 / physics_rate_hz
+    if abs(frame - round(frame)) > 1e-6 or round(frame) < 1:
+        raise UsageError(f"argument --frame-rate: {frame_rate_hz:g} Hz gives a frame period of {frame:g} us, "
+                         f"not a whole number of microseconds")
+    if abs(physics - round(physics)) > 1e-6 or round(physics) < 1:
+        raise UsageError(f"argument --physics-rate: {physics_rate_hz:g} Hz gives a physics period of "
+                         f"{physics:g} us, not a whole number of microseconds")
+    if round(frame) % round(physics) != 0:
+        raise UsageError(f"argument --frame-rate: {frame_rate_hz:g} Hz ({round(frame)} us) is not a whole number "
+                         f"of physics periods ({round(physics)} us at --physics-rate {physics_rate_hz:g})")
+    return round(frame)
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    # imported here: `python -m sitl demo` and `--help` need none of it
+    from sitl.framelog import FrameLog
+    from sitl.lockstep import SIM_PORT_BASE, LockstepConfig, LockstepServer, pin_to_cpu
+    from sitl.plant import Gust, Plant, PlantConfig, WindConfig
+
+    try:
+        airframe = load_airframe(args.airframe)
+    except AirframeError as exc:
+        raise UsageError(f"argument --airframe: {exc}") from None
+    period_usec = frame_period_usec(args.frame_rate, args.physics_rate)
+    port = args.port if args.port is not None else SIM_PORT_BASE + args.instance
+    try:
+        wind = WindConfig(
+            mean_ned_m_s=args.wind,
+            turbulence="dryden" if args.turbulence > 0.0 else "none",
+            turbulence_intensity_m_s=args.turbulence,
+            gusts=tuple(Gust(start, duration, peak) for start, duration, peak in args.gust),
+        )
+    except ValueError as exc:
+        raise UsageError(f"wind options: {exc}") from None
+    try:
+        plant_config = PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind,
+                                   home=args.home)
+    except ValueError as exc:
+        raise UsageError(f"plant options: {exc}") from None
+    config = LockstepConfig(
+        host=args.bind, port=port, frame_period_usec=period_usec, timeout_s=args.timeout_ms / 1000.0,
+        speed=args.speed, max_time_usec=None if args.max_time is None else max(1, round(args.max_time * 1e6)),
+        on_new_peer=args.on_new_peer,
+    )
+    if args.pin_cpu is not None:
+        try:
+            pin_to_cpu(args.pin_cpu)
+        except (ValueError, OSError) as exc:
+            raise UsageError(f"argument --pin-cpu: {exc}") from None
+    plant = Plant(airframe, plant_config, np.random.default_rng(args.seed))
+    try:
+        server = LockstepServer(plant, args.home, config)
+    except OSError as exc:
+        raise UsageError(str(exc.strerror or exc)) from None
+    try:
+        if args.log is not None:
+            try:
+                server.frame_log = FrameLog(args.log)
+            except OSError as exc:
+                raise UsageError(f"argument --log: cannot write {str(args.log)!r}: {exc.strerror or exc}") from None
+
+        def stop(signum: int, _frame: FrameType | None) -> None:
+            log.info("%s: stopping", signal.Signals(signum).name)
+            server.request_stop()
+
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+        log.info("airframe %s, seed %d, %g Hz frames, %g Hz physics, speed %s, noise %s", airframe.name, args.seed,
+                 args.frame_rate, args.physics_rate, "max" if args.speed is None else f"{args.speed:g}x",
+                 "off" if args.no_noise else "on")
+        reason = server.run()
+        log.info("%s: %s", reason, server.summary())
+    finally:
+        server.close()
+    return 0
+
+
+# ---- demo -------------------------------------------------------------------------------------------------
+
+def configure_demo(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--airframe", type=Path, default=None, metavar="FILE", help="airframe TOML file")
+    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, metavar="S", help="seed (default 0)")
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    from sitl.scenario import format_report, run_demo
+
+    try:
+        airframe = load_airframe(args.airframe)
+    except AirframeError as exc:
+        raise UsageError(f"argument --airframe: {exc}") from None
+    print(format_report(run_demo(airframe, seed=args.seed), airframe.name))
+    return 0
+
+
+# ---- commands ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Command:
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: dict[str, Command] = {
+    "serve": Command("serve the plant to an autopilot in lockstep over UDP (the default)", configure_serve,
+                     run_serve),
+    "demo": Command("fly the bare plant through a scripted climb, hover and landing; print a table",
+                    configure_demo, run_demo),
+}
+DEFAULT_COMMAND = "serve"
+
+
+def _overview() -> str:
+    width = max(len(n) for n in COMMANDS)
+    lines = [f"usage: {PROG} [COMMAND] [options]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {cmd.help}" for name, cmd in COMMANDS.items()]
+    lines += ["", f"Without a COMMAND: {DEFAULT_COMMAND}. Options of a command: {PROG} COMMAND --help.", ""]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    if args_list and args_list[0] in COMMANDS:
+        name, rest = args_list[0], args_list[1:]
+    else:
+        name, rest = DEFAULT_COMMAND, args_list
+    command = COMMANDS[name]
+    parser = _Parser(prog=f"{PROG} {name}", description=command.help,
+                     epilog=_overview() if name == DEFAULT_COMMAND else None,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    command.configure(parser)
+    args = parser.parse_args(rest)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s: %(message)s")
+    try:
+        return command.run(args)
+    except UsageError as exc:
+        print(f"sitl: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,165 @@
+"""A scripted flight of the bare plant (no autopilot): spin-up, climb, hover, descend, land.
+
+What ``python -m sitl demo`` (and ``make demo``) runs, in-process, at the lockstep frame rate. All four
+motors always get the same command, so the vehicle stays level by symmetry and only a vertical law
+is needed: a PD law on the true altitude and climb rate, written here, that asks for the total thrust
+``T = m (g + kp (h_sp - h) + kd (vs_sp - vs))`` and splits it equally (``airframe.thrust_to_command``).
+It is a plant demonstration, not the autopilot's controller.
+
+Phases:
+1. spin-up: armed on the ground, motors ramp to a fraction of the hover speed; the vehicle stays landed.
+2. climb: the altitude setpoint rises at ``climb_rate_m_s`` to ``hover_alt_m``.
+3. hover: holds ``hover_alt_m``.
+4. descend: the setpoint sinks at ``descent_rate_m_s`` to just below the ground, until touchdown.
+5. land: disarmed on the ground; the rotors spin down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.frames import GRAVITY_M_S2
+from autopilot.vehicle import Airframe
+from sitl.plant import Plant, PlantConfig, PlantState
+
+
+@dataclass(frozen=True, slots=True)
+class DemoScript:
+    """The scenario's numbers (SI)."""
+
+    frame_period_usec: int = 2000
+    spin_up_s: float = 1.0
+    spin_up_fraction_of_hover_speed: float = 0.5
+    climb_rate_m_s: float = 1.0
+    hover_alt_m: float = 2.0
+    hover_s: float = 4.0
+    hover_settle_s: float = 2.0
+    """The hover error is measured after this long (the climb's overshoot has died out)."""
+    descent_rate_m_s: float = 0.5
+    touchdown_margin_m: float = 0.3
+    """The descent setpoint ends this far below the ground, so the vehicle touches down."""
+    descend_timeout_s: float = 15.0
+    land_s: float = 1.0
+    kp_1_s2: float = 4.0
+    """Altitude gain (1/s^2): about 2 rad/s natural frequency."""
+    kd_1_s: float = 3.0
+    """Climb-rate gain (1/s): damping ratio about 0.75."""
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseResult:
+    """The vehicle at the end of one phase."""
+
+    phase: str
+    time_s: float
+    alt_m: float
+    """Height above home (up positive)."""
+    climb_rate_m_s: float
+    """Vertical speed (up positive)."""
+    motor_speed_rad_s: float
+    """Mean rotor speed."""
+    landed: bool
+
+
+@dataclass(frozen=True, slots=True)
+class DemoReport:
+    phases: tuple[PhaseResult, ...]
+    hover_alt_error_max_m: float
+    """Largest |altitude - hover altitude| in the hover phase once settled (after ``hover_settle_s``)."""
+    touchdown_speed_m_s: float
+    """Descent speed just before touchdown."""
+    max_alt_m: float
+
+
+def _result(phase: str, plant: Plant) -> PhaseResult:
+    s = plant.state
+    return PhaseResult(phase, plant.time_s, -s.pos_ned_m[2], -s.vel_ned_m_s[2],
+                       sum(s.motor_speeds_rad_s) / 4.0, s.landed)
+
+
+def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None,
+             config: PlantConfig | None = None) -> DemoReport:
+    """Fly the script on a fresh plant and report each phase (deterministic for a seed)."""
+    sc = script or DemoScript()
+    plant = Plant(airframe, config or PlantConfig(), np.random.default_rng(seed))
+    dt_s = sc.frame_period_usec * 1e-6
+    mass = airframe.mass_kg
+    n_motors = len(airframe.motors)
+    phases: list[PhaseResult] = []
+    hover_err = 0.0
+    max_alt = 0.0
+    touchdown_speed = 0.0
+
+    def frames(duration_s: float) -> int:
+        return max(1, round(duration_s / dt_s))
+
+    def fly(alt_sp_m: float, climb_sp_m_s: float) -> PlantState:
+        nonlocal max_alt
+        s = plant.state
+        alt, vs = -s.pos_ned_m[2], -s.vel_ned_m_s[2]
+        accel_up = sc.kp_1_s2 * (alt_sp_m - alt) + sc.kd_1_s * (climb_sp_m_s - vs)
+        thrust_n = max(0.0, mass * (GRAVITY_M_S2 + accel_up))
+        u = airframe.thrust_to_command(thrust_n / n_motors)
+        plant.sensors()  # as in lockstep: one sensor sample per frame
+        plant.step((u, u, u, u), True, sc.frame_period_usec)
+        s = plant.state
+        max_alt = max(max_alt, -s.pos_ned_m[2])
+        return s
+
+    # 1. spin-up
+    n = frames(sc.spin_up_s)
+    for k in range(n):
+        u = airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n)
+        plant.sensors()
+        plant.step((u, u, u, u), True, sc.frame_period_usec)
+    phases.append(_result("spin-up", plant))
+
+    # 2. climb
+    n = frames(sc.hover_alt_m / sc.climb_rate_m_s)
+    for k in range(n):
+        fly(min(sc.hover_alt_m, sc.climb_rate_m_s * (k + 1) * dt_s), sc.climb_rate_m_s)
+    phases.append(_result("climb", plant))
+
+    # 3. hover
+    settled = frames(sc.hover_settle_s)
+    for k in range(frames(sc.hover_s)):
+        s = fly(sc.hover_alt_m, 0.0)
+        if k >= settled:
+            hover_err = max(hover_err, abs(-s.pos_ned_m[2] - sc.hover_alt_m))
+    phases.append(_result("hover", plant))
+
+    # 4. descend until touchdown
+    alt_sp = sc.hover_alt_m
+    for _ in range(frames(sc.descend_timeout_s)):
+        alt_sp = max(-sc.touchdown_margin_m, alt_sp - sc.descent_rate_m_s * dt_s)
+        before = plant.state
+        s = fly(alt_sp, -sc.descent_rate_m_s if alt_sp > -sc.touchdown_margin_m else 0.0)
+        if s.landed:
+            touchdown_speed = before.vel_ned_m_s[2]
+            break
+    phases.append(_result("descend", plant))
+
+    # 5. land: disarmed
+    for _ in range(frames(sc.land_s)):
+        plant.sensors()
+        plant.step((0.0, 0.0, 0.0, 0.0), False, sc.frame_period_usec)
+    phases.append(_result("land", plant))
+
+    return DemoReport(tuple(phases), hover_err, touchdown_speed, max_alt)
+
+
+def format_report(report: DemoReport, airframe_name: str) -> str:
+    """A short table of the phases, for people."""
+    lines = [f"quadpilot sitl demo: airframe {airframe_name}, the bare plant under a scripted altitude law",
+             "",
+             f"{'phase':<9} {'time s':>7} {'alt m':>7} {'climb m/s':>10} {'motor rad/s':>12} {'landed':>7}"]
+    for p in report.phases:
+        alt, climb = round(p.alt_m, 3) + 0.0, round(p.climb_rate_m_s, 3) + 0.0  # no "-0.000"
+        lines.append(f"{p.phase:<9} {p.time_s:7.2f} {alt:7.3f} {climb:10.3f} "
+                     f"{p.motor_speed_rad_s:12.1f} {'yes' if p.landed else 'no':>7}")
+    lines += ["",
+              f"highest altitude {report.max_alt_m:.3f} m; settled hover altitude error at most "
+              f"{report.hover_alt_error_max_m * 1000:.1f} mm; touchdown at {report.touchdown_speed_m_s:.2f} m/s"]
+    return "\n".join(lines)
