@@ -253,6 +253,18 @@ def run_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def configure_paper(p: argparse.ArgumentParser) -> None:
+    from sitl.experiments import paper
+
+    paper.add_arguments(p)
+
+
+def run_paper(args: argparse.Namespace) -> int:
+    from sitl.experiments import paper
+
+    return paper.run(args)
+
+
 # ---- commands ---------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -267,6 +279,8 @@ COMMANDS: dict[str, Command] = {
                      run_serve),
     "demo": Command("fly the bare plant through a scripted climb, hover and landing; print a table",
                     configure_demo, run_demo),
+    "paper": Command("run the paper's experiments in-process on the 6-DOF plant; write figures and metrics.json",
+                     configure_paper, run_paper),
 }
 DEFAULT_COMMAND = "serve"
 
