@@ -1,0 +1,302 @@
+"""COMMAND_LONG and COMMAND_INT: what each command does to the flight core (MAVLINK_REQUIREMENTS.md section 3).
+
+Every command addressed to us (target_system ours or 0, target_component ours or 0) gets exactly one
+COMMAND_ACK, sent by :mod:`autopilot.shell.gcs` to the sender; what follows the ACK (a requested
+message, a STATUSTEXT naming why a command was refused, a MISSION_CURRENT broadcast) is in the
+:class:`CommandReply`. NaN in a parameter means "default" (MAVSDK sends NaN for every parameter it does
+not set).
+
+Duplicates: a command identical to one from the same sender (same link, sysid, compid, command and
+parameters) within :data:`DUPLICATE_WINDOW_S` wall-clock seconds is a retransmission (MAVSDK resends
+when an ACK is late; its ``confirmation`` field then counts up, or stays 0): it is ACKed again with the
+first result and not executed again. Requests for information (REQUEST_MESSAGE and friends) are
+idempotent and always answered in full.
+
+Supported commands and their parameters:
+
+- 400 COMPONENT_ARM_DISARM: p1 1 arm, 0 disarm; p2 21196 forces a disarm in the air. Arming needs live
+  simulator frames (else TEMPORARILY_REJECTED) and the core's checks.
+- 176 DO_SET_MODE: p1 base mode (CUSTOM_MODE_ENABLED), p2/p3 in the PX4 layout or an ArduCopter number
+  in p2 with p3 0/NaN (:func:`autopilot.modes.decode_do_set_mode`); unsupported modes -> UNSUPPORTED.
+- 300 MISSION_START: p1 first item (NaN or < 0: from the current item).
+- 22 NAV_TAKEOFF: COMMAND_LONG p7 = altitude above home (m; NaN = the default takeoff altitude);
+  COMMAND_INT z in the frame's altitude (GLOBAL/GLOBAL_INT: AMSL; *_RELATIVE_ALT*: above home).
+- 21 NAV_LAND (here), 20 NAV_RETURN_TO_LAUNCH.
+- 192 DO_REPOSITION: COMMAND_INT in a global frame (x, y degE7, z as for takeoff; z NaN keeps the
+  altitude); COMMAND_LONG p5/p6 degrees, p7 AMSL. p1 > 0 also sets the speed (m/s).
+- 178 DO_CHANGE_SPEED: p2 speed m/s (-1 or NaN: no change).
+- 224 DO_SET_MISSION_CURRENT: p1 seq -> ACCEPTED (MISSION_CURRENT broadcast) or DENIED (STATUSTEXT).
+- 193 DO_PAUSE_CONTINUE: p1 0 hold, 1 continue the mission.
+- 511 SET_MESSAGE_INTERVAL (p1 id, p2 µs; -1 off, 0 default; for the sender's link), 510
+  GET_MESSAGE_INTERVAL (-> MESSAGE_INTERVAL), 512 REQUEST_MESSAGE (p1 id -> ACCEPTED, then the
+  message), 520 REQUEST_AUTOPILOT_CAPABILITIES, 519 REQUEST_PROTOCOL_VERSION, 410 GET_HOME_POSITION.
+- Anything else -> UNSUPPORTED. A position frame we do not fly -> COMMAND_UNSUPPORTED_MAV_FRAME.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.modes import CommandResult, FlightMode, MavResult, MavSeverity, decode_do_set_mode
+from autopilot.shell.telemetry import MSG_ID_PROTOCOL_VERSION, MessageFactory, Snapshot, StreamSchedule
+
+if TYPE_CHECKING:
+    from autopilot.core import AutopilotCore
+
+log = logging.getLogger(__name__)
+
+m2 = mavlink2
+
+DUPLICATE_WINDOW_S = 1.5
+"""A command repeated within this many wall-clock seconds is a retransmission, not a new command."""
+FORCE_MAGIC = 21196.0
+"""COMPONENT_ARM_DISARM p2 value that forces (MAVLink common.xml)."""
+
+GLOBAL_AMSL_FRAMES = frozenset({m2.MAV_FRAME_GLOBAL, m2.MAV_FRAME_GLOBAL_INT})
+GLOBAL_RELATIVE_FRAMES = frozenset({m2.MAV_FRAME_GLOBAL_RELATIVE_ALT, m2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
+
+_INFO_COMMANDS = frozenset({
+    m2.MAV_CMD_SET_MESSAGE_INTERVAL, m2.MAV_CMD_GET_MESSAGE_INTERVAL, m2.MAV_CMD_REQUEST_MESSAGE,
+    m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, m2.MAV_CMD_REQUEST_PROTOCOL_VERSION, m2.MAV_CMD_GET_HOME_POSITION,
+})
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A COMMAND_LONG or COMMAND_INT, normalised: params 1-7 as floats; for COMMAND_INT, p5/p6 are x/y
+    (integers, degE7 in global frames) and p7 is z; ``frame`` is None for COMMAND_LONG."""
+
+    command: int
+    params: tuple[float, float, float, float, float, float, float]
+    frame: int | None
+    src_system: int
+    src_component: int
+
+    @property
+    def is_int(self) -> bool:
+        return self.frame is not None
+
+    @classmethod
+    def from_message(cls, msg: Any) -> Command:
+        if msg.get_type() == "COMMAND_INT":
+            params = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),
+                      float(msg.x), float(msg.y), float(msg.z))
+            frame: int | None = int(msg.frame)
+        else:
+            params = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),
+                      float(msg.param5), float(msg.param6), float(msg.param7))
+            frame = None
+        return cls(int(msg.command), params, frame, msg.get_srcSystem(), msg.get_srcComponent())
+
+    def key(self) -> tuple[Any, ...]:
+        """Identity for duplicate detection (NaN compares equal to NaN here)."""
+        return (self.command, self.frame, self.src_system, self.src_component,
+                tuple("nan" if math.isnan(p) else p for p in self.params))
+
+
+@dataclass(slots=True)
+class CommandReply:
+    """The ACK result and what to send after it."""
+
+    result: CommandResult
+    to_sender: list[mavlink2.MAVLink_message] = field(default_factory=list)
+    broadcast: list[mavlink2.MAVLink_message] = field(default_factory=list)
+    duplicate: bool = False
+
+
+def _nan(v: float) -> bool:
+    return math.isnan(v)
+
+
+class CommandHandler:
+    """Executes commands on the core. One instance per vehicle; the duplicate cache is per sender link."""
+
+    def __init__(self, core: AutopilotCore, factory: MessageFactory, snapshot: Callable[[], Snapshot],
+                 sim_alive: Callable[[], bool]) -> None:
+        self._core = core
+        self._factory = factory
+        self._snapshot = snapshot
+        self._sim_alive = sim_alive
+        self._recent: dict[tuple[Any, ...], tuple[float, CommandResult]] = {}
+        self.executed = 0
+        self.duplicates = 0
+
+    def handle(self, cmd: Command, link_key: object, schedule: StreamSchedule, now: float) -> CommandReply:
+        """Run ``cmd`` (from the link ``link_key`` whose streams are ``schedule``) at wall-clock ``now``."""
+        if cmd.command not in _INFO_COMMANDS:
+            self._forget_old(now)
+            key = (link_key,) + cmd.key()
+            seen = self._recent.get(key)
+            if seen is not None and now - seen[0] <= DUPLICATE_WINDOW_S:
+                self.duplicates += 1
+                return CommandReply(seen[1], duplicate=True)
+        reply = self._execute(cmd, schedule, now)
+        self.executed += 1
+        if cmd.command not in _INFO_COMMANDS:
+            self._recent[(link_key,) + cmd.key()] = (now, reply.result)
+        if not reply.result.accepted and reply.result.reason:
+            reply.to_sender.extend(self._factory.statustext(MavSeverity.WARNING, reply.result.reason))
+        return reply
+
+    def _forget_old(self, now: float) -> None:
+        if len(self._recent) > 64:
+            self._recent = {k: v for k, v in self._recent.items() if now - v[0] <= DUPLICATE_WINDOW_S}
+
+    # ---- dispatch -------------------------------------------------------------------------------
+    def _execute(self, cmd: Command, schedule: StreamSchedule, now: float) -> CommandReply:
+        c = cmd.command
+        p = cmd.params
+        core = self._core
+        if c == m2.MAV_CMD_COMPONENT_ARM_DISARM:
+            return CommandReply(self._arm_disarm(p[0], p[1]))
+        if c == m2.MAV_CMD_DO_SET_MODE:
+            return CommandReply(self._set_mode(p[0], p[1], p[2]))
+        if c == m2.MAV_CMD_MISSION_START:
+            first = None if _nan(p[0]) or p[0] < 0 else int(p[0])
+            return CommandReply(core.start_mission(first))
+        if c == m2.MAV_CMD_NAV_TAKEOFF:
+            return CommandReply(self._takeoff(cmd))
+        if c == m2.MAV_CMD_NAV_LAND:
+            return CommandReply(core.land())
+        if c == m2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return CommandReply(core.return_to_launch())
+        if c == m2.MAV_CMD_DO_REPOSITION:
+            return CommandReply(self._reposition(cmd))
+        if c == m2.MAV_CMD_DO_CHANGE_SPEED:
+            if _nan(p[1]) or p[1] < 0:
+                return CommandReply(CommandResult.ok("no speed change"))
+            return CommandReply(core.set_speed(p[1]))
+        if c == m2.MAV_CMD_DO_SET_MISSION_CURRENT:
+            return self._set_mission_current(p[0])
+        if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
+            if p[0] == 0:
+                return CommandReply(core.hold())
+            if p[0] == 1:
+                return CommandReply(core.set_mode(FlightMode.MISSION))
+            return CommandReply(CommandResult.denied(f"DO_PAUSE_CONTINUE: param1 must be 0 or 1, got {p[0]:g}"))
+        if c == m2.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return self._set_message_interval(p[0], p[1], schedule, now)
+        if c == m2.MAV_CMD_GET_MESSAGE_INTERVAL:
+            return self._get_message_interval(p[0], schedule)
+        if c == m2.MAV_CMD_REQUEST_MESSAGE:
+            return self._request_message(p[0])
+        if c == m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return self._request_message(float(m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
+        if c == m2.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            return self._request_message(float(MSG_ID_PROTOCOL_VERSION))
+        if c == m2.MAV_CMD_GET_HOME_POSITION:
+            return self._request_message(float(m2.MAVLINK_MSG_ID_HOME_POSITION))
+        log.info("command %d from %d/%d is not supported", c, cmd.src_system, cmd.src_component)
+        return CommandReply(CommandResult(MavResult.UNSUPPORTED, ""))
+
+    # ---- commands -------------------------------------------------------------------------------
+    def _arm_disarm(self, p1: float, p2: float) -> CommandResult:
+        if p1 == 1.0:
+            if not self._sim_alive():
+                return CommandResult.rejected("Arming denied: no simulator frames")
+            return self._core.arm()
+        if p1 == 0.0:
+            return self._core.disarm(force=p2 == FORCE_MAGIC)
+        return CommandResult.denied(f"ARM_DISARM: param1 must be 0 or 1, got {p1:g}")
+
+    def _set_mode(self, p1: float, p2: float, p3: float) -> CommandResult:
+        snap = self._snapshot()
+        live = bool(snap.status.offboard_stream_live) if snap.status is not None else False
+        try:
+            mode = decode_do_set_mode(p1, p2, p3, offboard_stream_live=live)
+        except ValueError as exc:
+            return CommandResult.denied(f"DO_SET_MODE: {exc}")
+        if mode is None:
+            return CommandResult.unsupported(f"mode {p1:g}/{p2:g}/{p3:g} not supported")
+        return self._core.set_mode(mode)
+
+    def _home_alt_m(self) -> float | None:
+        st = self._snapshot().status
+        return None if st is None or st.home is None else st.home.alt_m
+
+    def _takeoff(self, cmd: Command) -> CommandResult:
+        z = cmd.params[6]
+        if _nan(z):
+            return self._core.takeoff(None)
+        if cmd.frame is None or cmd.frame in GLOBAL_RELATIVE_FRAMES:
+            return self._core.takeoff(z)
+        if cmd.frame in GLOBAL_AMSL_FRAMES:
+            home_alt = self._home_alt_m()
+            if home_alt is None:
+                return CommandResult.rejected("Takeoff denied: no home position yet")
+            return self._core.takeoff(z - home_alt)
+        return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, f"NAV_TAKEOFF: frame {cmd.frame} not supported")
+
+    def _reposition(self, cmd: Command) -> CommandResult:
+        p = cmd.params
+        if cmd.frame is None:
+            lat, lon, alt = p[4], p[5], (None if _nan(p[6]) else p[6])
+        elif cmd.frame in GLOBAL_AMSL_FRAMES or cmd.frame in GLOBAL_RELATIVE_FRAMES:
+            lat, lon = p[4] * 1e-7, p[5] * 1e-7
+            alt = None if _nan(p[6]) else p[6]
+            if alt is not None and cmd.frame in GLOBAL_RELATIVE_FRAMES:
+                home_alt = self._home_alt_m()
+                if home_alt is None:
+                    return CommandResult.rejected("Reposition denied: no home position yet")
+                alt += home_alt
+        else:
+            return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME,
+                                 f"DO_REPOSITION: frame {cmd.frame} not supported (use a global frame)")
+        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0 and math.isfinite(lon) and -180.0 <= lon <= 180.0):
+            return CommandResult.denied(f"DO_REPOSITION: invalid position {lat!r}, {lon!r}")
+        if math.isfinite(p[0]) and p[0] > 0:
+            speed = self._core.set_speed(p[0])
+            if not speed.accepted:
+                return speed
+        return self._core.reposition(lat, lon, alt)
+
+    def _set_mission_current(self, p1: float) -> CommandReply:
+        if _nan(p1) or p1 < 0 or p1 != int(p1):
+            return CommandReply(CommandResult.denied(f"DO_SET_MISSION_CURRENT: invalid item {p1!r}"))
+        result = self._core.set_current_item(int(p1))
+        reply = CommandReply(result)
+        if result.accepted:
+            reply.broadcast.append(self._factory.mission_current(self._snapshot()))
+        elif not result.reason:
+            reply.result = CommandResult(result.result, f"Cannot set current mission item {int(p1)}")
+        return reply
+
+    def _set_message_interval(self, p1: float, p2: float, schedule: StreamSchedule, now: float) -> CommandReply:
+        if not (math.isfinite(p1) and math.isfinite(p2)):
+            return CommandReply(CommandResult.denied("SET_MESSAGE_INTERVAL: message id and interval required"))
+        if not schedule.set_interval_us(int(p1), p2, now):
+            log.info("SET_MESSAGE_INTERVAL for message %d denied: not a stream of this vehicle", int(p1))
+            return CommandReply(CommandResult(MavResult.DENIED, ""))
+        log.debug("message %d interval set to %g us on one link", int(p1), p2)
+        return CommandReply(CommandResult.ok())
+
+    def _get_message_interval(self, p1: float, schedule: StreamSchedule) -> CommandReply:
+        if not math.isfinite(p1):
+            return CommandReply(CommandResult.denied("GET_MESSAGE_INTERVAL: message id required"))
+        msg_id = int(p1)
+        if schedule.knows(msg_id):
+            iv = schedule.interval_s(msg_id)
+            interval_us = -1 if iv is None else int(round(iv * 1e6))
+        else:
+            interval_us = 0  # not available
+        reply = CommandReply(CommandResult.ok())
+        reply.to_sender.append(self._factory.mav.message_interval_encode(msg_id & 0xFFFF, interval_us))
+        return reply
+
+    def _request_message(self, p1: float) -> CommandReply:
+        if not math.isfinite(p1) or p1 < 0:
+            return CommandReply(CommandResult.denied("REQUEST_MESSAGE: message id required"))
+        msg_id = int(p1)
+        if not self._factory.can_build(msg_id):
+            log.info("REQUEST_MESSAGE for message %d denied: this vehicle does not send it", msg_id)
+            return CommandReply(CommandResult(MavResult.DENIED, ""))
+        msg = self._factory.build(msg_id, self._snapshot())
+        if msg is None:
+            return CommandReply(CommandResult(MavResult.TEMPORARILY_REJECTED, ""))
+        return CommandReply(CommandResult.ok(), to_sender=[msg])
