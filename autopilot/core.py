@@ -213,6 +213,7 @@ class AutopilotCore:
         self.params = params
         self._controller_name = controller
         self._controller: Controller = make_controller(controller, params, airframe)
+        self._set_adaptation: Callable[[bool], None] | None = getattr(self._controller, "set_adaptation_enabled", None)
         self._mixer = Mixer(airframe, params)
         self._guidance = Guidance(GuidanceLimits.from_params(params))
         self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
@@ -347,6 +348,10 @@ class AutopilotCore:
             if self._wind is not None:
                 est = self._wind.update(state, self._applied, dt_s)
                 self._controller.set_disturbance_force_ned(est.force_ned_n if est.valid else ZERO3)
+            # Adaptation learns the flight dynamics: on the ground the contact force, not the model, balances
+            # the thrust, so alpha_hat would drift (the mass estimate grows while the motors spin up).
+            if self._set_adaptation is not None:
+                self._set_adaptation(not self._on_ground())
             wrench = self._controller.update(state, sp, dt_s, self._saturation)
             out = self._mixer.mix(wrench)
             self._saturation = out.saturation
@@ -896,6 +901,7 @@ class AutopilotCore:
         except ValueError as exc:
             return CommandResult.denied(str(exc))
         self._controller = controller
+        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
         self._controller_name = name
         return CommandResult.ok()
 

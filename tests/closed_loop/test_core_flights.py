@@ -379,3 +379,23 @@ def test_a_plan_the_generators_refuse_is_reported_and_the_vehicle_holds(airframe
     assert any("land: cannot plan" in t for t in f.texts())
     f.run(1.0)
     assert f.core.status().alt_rel_m == pytest.approx(2.0, abs=0.05)
+
+
+@pytest.mark.parametrize("nominal_mass_kg", [0.18, 0.05])
+def test_adaptive_controller_takes_off_and_learns_the_mass(airframe: Airframe,
+                                                          nominal_mass_kg: float) -> None:
+    # GIVEN the adaptive controller with a right or badly wrong nominal mass (the paper's 0.05 kg)
+    params = make_param_store()
+    params.set("NOM_MASS", nominal_mass_kg)
+    f = Flight(airframe, controller="adaptive", params=params)
+    f.arm_when_ready()
+    # WHEN it takes off (spinning up on the ground first) and holds
+    assert f.core.takeoff(3.0).accepted
+    f.run_until(lambda s: s.mode is FlightMode.HOLD, 15.0)
+    f.run(10.0)
+    # THEN the mass estimate is the plant's and the vehicle holds its altitude
+    controller = f.core._controller
+    mass_hat = controller.alpha_hat[0]  # type: ignore[attr-defined]
+    assert mass_hat == pytest.approx(airframe.mass_kg, rel=0.05)
+    hold = f.statuses[-1000:]
+    assert max(abs(s.alt_rel_m - 3.0) for s in hold) < 0.05
