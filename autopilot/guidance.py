@@ -10,9 +10,12 @@ semantics, each part tagged with a :class:`Phase` that the core's landed-state d
 
 - **leg** (mission waypoints, reposition): one trajectory from the vehicle through all the points of the leg,
   at rest at the last (:func:`autopilot.trajectory.plan_through`; ``MIS_TRAJ_TYPE`` 0 = minimum snap, 1 = the
-  paper's generator stopping at each point, 2 = its smooth C2 variant). The paper's kinds start at rest, so
-  from a moving vehicle they are preceded by a smooth brake; so is a minimum-snap leg when the vehicle is faster
-  than the leg's speed limit (after a speed reduction) or no time scaling fits its start velocity.
+  paper's generator stopping at each point, 2 = its smooth C2 variant). Minimum-snap plans keep within
+  ``MIS_PATH_DEV`` of the straight lines between their points (corner speeds from the turn angle and the
+  acceleration limit, turns of ``MIS_STOP_TURN`` or more flown stop-and-go: :mod:`autopilot.trajectory.corners`);
+  ``MIS_PATH_DEV`` 0 gives the plain minimum snap, which swings metres wide at sharp corners. The paper's kinds
+  start at rest, so from a moving vehicle they are preceded by a smooth brake; so is a minimum-snap leg when the
+  vehicle is faster than the leg's speed limit (after a speed reduction) or no time scaling fits its start velocity.
 - **climb** (takeoff, the climb before a mission started on the ground): a vertical minimum-snap move here.
 - **land**: fly to the landing point at the current altitude (if given), then descend: at
   ``MPC_Z_VEL_MAX_DN`` down to ``MPC_LAND_ALT2`` above home, then at ``MPC_LAND_SPEED``, open-ended (the
@@ -57,6 +60,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("MPC_LAND_ALT2", 2.0, 0.0, 100.0, "m", "Height above home below which a landing descends slowly"),
     ParamSpec("MIS_TRAJ_TYPE", 0.0, 0.0, 2.0, "",
               "Mission trajectory generator: 0 minimum snap, 1 paper (stop at points), 2 paper smooth (C2)"),
+    ParamSpec("MIS_PATH_DEV", 0.5, 0.0, 100.0, "m",
+              "Largest planned distance from the straight lines between waypoints (min snap); 0: no bound"),
+    ParamSpec("MIS_STOP_TURN", 150.0, 10.0, 180.0, "deg",
+              "Turns at least this sharp stop at the waypoint (min snap with MIS_PATH_DEV > 0)"),
     ParamSpec("RTL_RETURN_ALT", 5.0, 0.0, 500.0, "m", "Return altitude above home for RTL"),
     ParamSpec("MPC_YAWRAUTO_MAX", 60.0, 5.0, 360.0, "deg/s", "Largest yaw rate of offboard yaw targets"),
 )
@@ -101,6 +108,9 @@ class GuidanceLimits:
     traj_kind: PlanKind = "minsnap"
     rtl_return_alt_m: float = 5.0
     yaw_rate_max_rad_s: float = math.radians(60.0)
+    path_dev_m: float = 0.5
+    """Deviation bound of minimum-snap plans from their polyline (m); 0: none (plain min-snap)."""
+    stop_turn_rad: float = math.radians(150.0)
 
     @classmethod
     def from_params(cls, params: ParamStore) -> GuidanceLimits:
@@ -117,6 +127,8 @@ class GuidanceLimits:
             traj_kind=TRAJ_KINDS[int(round(params.get("MIS_TRAJ_TYPE")))],
             rtl_return_alt_m=params.get("RTL_RETURN_ALT"),
             yaw_rate_max_rad_s=math.radians(params.get("MPC_YAWRAUTO_MAX")),
+            path_dev_m=params.get("MIS_PATH_DEV"),
+            stop_turn_rad=math.radians(params.get("MIS_STOP_TURN")),
         )
 
 
@@ -422,7 +434,8 @@ class Guidance:
             down_m_s=self._down_override if self._down_override is not None else lim.down_m_s,
             acc_hor_m_s2=lim.acc_hor_m_s2, acc_up_m_s2=lim.acc_up_m_s2, acc_down_m_s2=lim.acc_down_m_s2,
             land_speed_m_s=lim.land_speed_m_s, land_alt2_m=lim.land_alt2_m, traj_kind=lim.traj_kind,
-            rtl_return_alt_m=lim.rtl_return_alt_m, yaw_rate_max_rad_s=lim.yaw_rate_max_rad_s)
+            rtl_return_alt_m=lim.rtl_return_alt_m, yaw_rate_max_rad_s=lim.yaw_rate_max_rad_s,
+            path_dev_m=lim.path_dev_m, stop_turn_rad=lim.stop_turn_rad)
 
     @property
     def cruise_speed_m_s(self) -> float:
@@ -535,9 +548,11 @@ class Guidance:
         speed = min(line_limit(d, horizontal_m_s, lim.up_m_s, lim.down_m_s) for d in segments)
         acc = min(line_limit(d, lim.acc_hor_m_s2, lim.acc_up_m_s2, lim.acc_down_m_s2) for d in segments)
         moving = _norm(start_vel) >= MOVING_SPEED_M_S
+        bound = lim.path_dev_m if lim.path_dev_m > 0.0 else None
+        stop_turn = min(max(lim.stop_turn_rad, 1e-3), math.pi)
         if moving and kind == "minsnap" and _norm(start_vel) <= speed:
             try:
-                return [_Part(plan_through(pts, speed, acc, kind, yws, start_vel), phase)]
+                return [_Part(plan_through(pts, speed, acc, kind, yws, start_vel, bound, stop_turn), phase)]
             except TrajectoryError:
                 pass  # no time scaling fits from this velocity: brake first
         if moving:
@@ -546,7 +561,7 @@ class Guidance:
             brake = BrakeTrajectory(start, v, a_brake, yaw0)
             rest = self._through(brake.stop_point_ned_m, ZERO3, points, yaws, kind, phase, horizontal_m_s, yaw0)
             return [_Part(brake, phase), *rest]
-        return [_Part(plan_through(pts, speed, acc, kind, yws), phase)]
+        return [_Part(plan_through(pts, speed, acc, kind, yws, ZERO3, bound, stop_turn), phase)]
 
     def plan_hold(self, t_s: float, state: VehicleState, yaw_rad: float | None = None) -> None:
         """Brake smoothly from the current velocity, then hold that point."""

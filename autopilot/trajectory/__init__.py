@@ -9,7 +9,9 @@ What lives here (see :mod:`.base` for the conventions shared by all):
 - :class:`PaperWaypointTrajectory` (paper VII): the generator through a set of points (stop at each point,
   or a smooth C2 spline variant).
 - :class:`MinSnapTrajectory` (beyond the paper): C4 piecewise 7th-order polynomials through waypoints, time
-  allocation from speed and acceleration limits, a banded linear solve; :func:`point_to_point`.
+  allocation from speed and acceleration limits, a banded linear solve; :func:`point_to_point`. With a deviation
+  bound, the corner-aware layout of :mod:`.corners` keeps the path near the straight lines between waypoints
+  (corner speeds, stops at sharp turns); :mod:`.snap` holds the banded solvers.
 - :class:`Hold`, :class:`TrajectorySequence` (parts back to back) and :func:`plan_through` (guidance's entry
   point: from the vehicle's position through targets within limits).
 

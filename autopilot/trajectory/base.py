@@ -162,6 +162,7 @@ def _derivative_matrix(order: int) -> np.ndarray:
 
 
 _DERIV = [_derivative_matrix(r) for r in range(5)]
+_DERIV_T = [np.ascontiguousarray(d.T) for d in _DERIV]
 
 
 class PolynomialTrajectory:
@@ -279,42 +280,83 @@ class PolynomialTrajectory:
 
 
 def poly_max_norms(breaks_s: np.ndarray, pos_coeffs: np.ndarray, grid: int = 33) -> tuple[float, float]:
-    """Maximum speed and acceleration norm of piecewise polynomials (N, 3, 8) over their segments.
+    """Maximum speed and acceleration norm of piecewise polynomials (N, 3, 8) over all their segments
+    (see :func:`segment_max_norms`)."""
+    v, a = segment_max_norms(breaks_s, pos_coeffs, grid, overall=True)
+    return (float(v.max()), float(a.max()))
 
-    Evaluates a grid of ``grid`` points per segment, then refines every discrete local maximum of the
-    squared norm with Newton steps on its time derivative (clamped to the neighbouring grid points), so the
-    result is the true maximum to rounding unless two extrema lie within one grid step (a negligible bump).
+
+def segment_max_norms(breaks_s: np.ndarray, pos_coeffs: np.ndarray, grid: int = 33,
+                      overall: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment, the maximum speed and acceleration norm of piecewise polynomials (N, 3, 8): two (N,) arrays.
+
+    Evaluates a grid of ``grid`` points per segment; every grid point that is a discrete local maximum of the
+    squared norm (segment ends included, compared with their one neighbour) brackets a true maximum between it
+    and the neighbour its slope points to; bisection on the slope's sign narrows the bracket
+    (:data:`MAX_BISECTIONS` halvings), then Newton steps on the slope inside it converge (:data:`NEWTON_STEPS`).
+    The result is the true maximum to rounding unless two maxima lie within one grid step (a negligible bump).
+    (Refining only interior grid points, as a first version did, misses a maximum between a segment's end and its
+    neighbouring grid point by up to a few 1e-4 relative: ``through`` then exceeded its speed limit slightly.)
+    ``overall``: only the overall maximum matters: discrete maxima below :data:`OVERALL_REFINE_FRACTION` of the
+    largest squared grid value (a grid step hides far less) are not refined; those segments keep their grid
+    maxima.
     """
     durations = np.diff(breaks_s)
     u = np.linspace(0.0, 1.0, grid)
     tau = durations[:, None] * u[None, :]  # (N, G)
+    powers = np.empty((len(tau), MAX_DEGREE + 1, grid))
+    powers[:, 0] = 1.0
+    for k in range(1, MAX_DEGREE + 1):
+        powers[:, k] = powers[:, k - 1] * tau
+    derivs = [np.matmul(pos_coeffs, _DERIV_T[r]) for r in (1, 2, 3, 4)]  # (N, 3, 8) each
+    grid_vals = np.matmul(np.concatenate(derivs, axis=1), powers)  # (N, 12, G): vel, acc, jerk, snap
     exps = np.arange(MAX_DEGREE + 1)
-    powers_t = tau[:, None, :] ** exps[None, :, None]  # (N, 8, G)
-    derivs = [np.matmul(_DERIV[r][None, :, :], pos_coeffs.transpose(0, 2, 1)).transpose(0, 2, 1) for r in (1, 2, 3, 4)]
     results = []
-    for f, df, ddf in ((derivs[0], derivs[1], derivs[2]), (derivs[1], derivs[2], derivs[3])):
-        fv = np.matmul(f, powers_t)  # (N, 3, G)
+    for q, (f, df, ddf) in enumerate(((derivs[0], derivs[1], derivs[2]), (derivs[1], derivs[2], derivs[3]))):
+        fv = grid_vals[:, 3 * q : 3 * q + 3]
         sq = np.sum(fv * fv, axis=1)  # (N, G)
-        best = float(np.sqrt(sq.max()))
-        interior = (sq[:, 1:-1] >= sq[:, :-2]) & (sq[:, 1:-1] >= sq[:, 2:])
-        seg_idx, g_idx = np.nonzero(interior)
+        best = sq.max(axis=1)
+        peak = np.ones(sq.shape, dtype=bool)
+        peak[:, 1:] &= sq[:, 1:] >= sq[:, :-1]
+        peak[:, :-1] &= sq[:, :-1] >= sq[:, 1:]
+        if overall:
+            peak &= sq >= OVERALL_REFINE_FRACTION * sq.max()
+        seg_idx, g_idx = np.nonzero(peak)
+        slope = np.sum(fv * grid_vals[:, 3 * q + 3 : 3 * q + 6], axis=1)[seg_idx, g_idx]  # half d/dt of the square
+        up = (slope > 0.0) & (g_idx < grid - 1)
+        keep = up | ((slope < 0.0) & (g_idx > 0))
+        seg_idx, g_idx, up = seg_idx[keep], g_idx[keep], up[keep]
         if len(seg_idx):
-            g_idx = g_idx + 1
-            lo = tau[seg_idx, g_idx - 1]
-            hi = tau[seg_idx, g_idx + 1]
-            t = tau[seg_idx, g_idx]
+            t_g = tau[seg_idx, g_idx]
+            lo = np.where(up, t_g, tau[seg_idx, np.maximum(g_idx - 1, 0)])
+            hi = np.where(up, tau[seg_idx, np.minimum(g_idx + 1, grid - 1)], t_g)
             stacked = np.concatenate((f[seg_idx], df[seg_idx], ddf[seg_idx]), axis=1)  # (M, 9, 8)
-            for _ in range(5):
+            t = 0.5 * (lo + hi)
+            for it in range(MAX_BISECTIONS + NEWTON_STEPS):
                 vals = np.matmul(stacked, (t[:, None] ** exps[None, :])[:, :, None])[:, :, 0]  # (M, 9)
                 a, b, c = vals[:, 0:3], vals[:, 3:6], vals[:, 6:9]
                 g1 = np.sum(a * b, axis=1)
-                g2 = np.sum(b * b + a * c, axis=1)
-                step = np.where(g2 < 0.0, -g1 / np.where(g2 < 0.0, g2, -1.0), 0.0)
-                t = np.clip(t + step, lo, hi)
+                rising = g1 > 0.0
+                lo = np.where(rising, t, lo)
+                hi = np.where(rising, hi, t)
+                if it < MAX_BISECTIONS:
+                    t = 0.5 * (lo + hi)
+                else:  # Newton on the slope, kept inside the bracket (halving it where not concave)
+                    g2 = np.sum(b * b + a * c, axis=1)
+                    newton = np.clip(t - g1 / np.where(g2 < 0.0, g2, -1.0), lo, hi)
+                    t = np.where(g2 < 0.0, newton, 0.5 * (lo + hi))
             a = np.matmul(f[seg_idx], (t[:, None] ** exps[None, :])[:, :, None])[:, :, 0]
-            best = max(best, float(np.sqrt(np.max(np.sum(a * a, axis=1)))))
-        results.append(best)
+            np.maximum.at(best, seg_idx, np.sum(a * a, axis=1))
+        results.append(np.sqrt(best))
     return (results[0], results[1])
+
+
+MAX_BISECTIONS = 2
+"""Halvings of the bracket around each discrete maximum in :func:`segment_max_norms`, before Newton steps."""
+NEWTON_STEPS = 4
+"""Newton steps on the slope after the halvings (clamped to the bracket; quadratic convergence)."""
+OVERALL_REFINE_FRACTION = 0.8
+"""With ``overall``, only discrete maxima of the squared norm above this fraction of the largest are refined."""
 
 
 def hold_point(pos_ned_m: Vec3, yaw_rad: float) -> TrajectoryPoint:

@@ -27,15 +27,23 @@ velocity, acceleration and jerk are zero on both sides and only the snap may jum
 
 Yaw: fixed, per waypoint (unwrapped along the shortest turns and given the same min-snap treatment with the
 same segment times, at rest at both ends), or along the direction of travel (:data:`.base.YawSpec`).
+
+All of the above is the plain optimum (``max_deviation_m=None``), which takes sharp corners near full speed and
+swings wide of the straight lines between waypoints (2.5 m at the corners of a 5 m square at 2 m/s). With a
+deviation bound, :meth:`MinSnapTrajectory.through` uses the corner-aware layout of :mod:`.corners` instead:
+corner speeds from the turn angle and the acceleration limit, turns confined to zones around the waypoints by
+knots on the lines, per-segment times from speed profiles, stops at turns of ``stop_turn_rad`` or more; the same
+polynomials and one banded solve per layout round (:func:`.snap.solve_min_snap_constrained`). Yaw then follows
+the per-waypoint values at the waypoints' knots, free at the knots between them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solveh_banded
 
 from autopilot.frames import Vec3
 from autopilot.trajectory.base import (
@@ -51,96 +59,29 @@ from autopilot.trajectory.base import (
     resolve_yaws,
     trapezoid_time_s,
 )
+from autopilot.trajectory.corners import DEFAULT_STOP_TURN_RAD, CornerLayout, corner_layout
+from autopilot.trajectory.snap import solve_min_snap, time_scale
 from autopilot.types import ZERO3
 
-_ORDERS = np.array([0, 1, 2, 3, 0, 1, 2, 3])
-_POW8 = np.arange(8)
-
-
-def _normalised_matrices() -> tuple[np.ndarray, np.ndarray]:
-    """M: boundary conditions (p, p', p'', p''' at u = 0 then u = 1) -> coefficients on u in [0, 1];
-    H = M^T Q M: the snap cost int_0^1 (q'''')^2 du as a quadratic form in those boundary conditions."""
-    fact = [math.factorial(k) for k in range(8)]
-    a = np.zeros((8, 8))
-    for m in range(4):
-        a[m, m] = fact[m]
-        for k in range(m, 8):
-            a[4 + m, k] = fact[k] / fact[k - m]
-    q = np.zeros((8, 8))
-    for k in range(4, 8):
-        for j in range(4, 8):
-            q[k, j] = (fact[k] / fact[k - 4]) * (fact[j] / fact[j - 4]) / (k + j - 7)
-    m_inv = np.linalg.inv(a)
-    return m_inv, m_inv.T @ q @ m_inv
-
-
-_M, _HN = _normalised_matrices()
-# local slot (0..7: p v a j at the segment start, then at its end) -> offset of its free global index from 3 i
-_FREE_SLOTS = (1, 2, 3, 5, 6, 7)
-_OFFSET = {1: -3, 2: -2, 3: -1, 5: 0, 6: 1, 7: 2}
-_BAND_PAIRS = tuple((r, c) for r in _FREE_SLOTS for c in _FREE_SLOTS if _OFFSET[r] <= _OFFSET[c])
-
-
-def solve_min_snap(
-    durations_s: np.ndarray, values: np.ndarray, start_derivs: np.ndarray | None = None
-) -> np.ndarray:
-    """Min-snap piecewise 7th-order polynomials through ``values`` at joint times given by ``durations_s``.
-
-    ``durations_s``: (N,) segment durations (s) > 0; ``values``: (N+1, D) waypoint values per channel;
-    ``start_derivs``: (3, D) velocity, acceleration, jerk at the start (default zero); the end is at rest.
-    Returns (N, D, 8) coefficients, ascending powers of the time since each segment's start.
-    """
-    n = len(durations_s)
-    dim = values.shape[1]
-    t_mean = float(np.mean(durations_s))
-    tt = durations_s / t_mean  # normalised durations: keeps the band matrix well conditioned
-    # per-segment Hessians in the joint derivatives w.r.t. normalised time: H_i[r, c] = HN[r, c] T^(o_r + o_c - 7)
-    expo = _ORDERS[:, None] + _ORDERS[None, :] - 7
-    h = _HN[None, :, :] * tt[:, None, None] ** expo[None, :, :]
-    knots = np.zeros((n + 1, 4, dim))
-    knots[:, 0, :] = values
-    if start_derivs is not None:
-        knots[0, 1:, :] = start_derivs * (t_mean ** np.arange(1, 4))[:, None]
-    nf = 3 * (n - 1)
-    if nf > 0:
-        fixed = np.zeros((n, 8, dim))
-        fixed[:, 0] = values[:-1]
-        fixed[:, 4] = values[1:]
-        fixed[0, 1:4] = knots[0, 1:]
-        g = np.einsum("nrc,ncd->nrd", h, fixed)
-        rhs = np.zeros((nf, dim))
-        ab = np.zeros((6, nf))
-        base = 3 * np.arange(n)
-        for r in _FREE_SLOTS:
-            gi = base + _OFFSET[r]
-            ok = (gi >= 0) & (gi < nf)
-            rhs[gi[ok]] -= g[ok, r]
-        for r, c in _BAND_PAIRS:
-            gr = base + _OFFSET[r]
-            gc = base + _OFFSET[c]
-            ok = (gr >= 0) & (gc < nf)
-            ab[5 + _OFFSET[r] - _OFFSET[c], gc[ok]] += h[ok, r, c]
-        sol = solveh_banded(ab, rhs, check_finite=False)
-        knots[1:-1, 1:, :] = sol.reshape(n - 1, 3, dim)
-    seg = np.concatenate((knots[:-1], knots[1:]), axis=1)  # (N, 8, D) boundary derivatives, normalised time
-    qbc = seg * (tt[:, None] ** _ORDERS[None, :])[:, :, None]
-    cn = np.einsum("ij,njd->nid", _M, qbc)  # coefficients on u in [0, 1]
-    coeffs = cn / (durations_s[:, None] ** _POW8[None, :])[:, :, None]  # powers of physical local time
-    return np.ascontiguousarray(np.transpose(coeffs, (0, 2, 1)))
-
-
-def _time_scale(coeffs: np.ndarray, scale: float) -> np.ndarray:
-    """Coefficients of p(t / scale) (the same path, ``scale`` times slower)."""
-    return coeffs / scale ** _POW8[None, None, :]
+__all__ = ["MinSnapTrajectory", "point_to_point", "solve_min_snap"]
 
 
 class MinSnapTrajectory(PolynomialTrajectory):
     """Piecewise 7th-order min-snap trajectory; build it with :meth:`through` or :meth:`with_durations`."""
 
     points: tuple[Vec3, ...]
-    """The knots, at ``breaks_s``: the waypoints, plus the braking point as knot 1 when there is one."""
+    """The knots, at ``breaks_s``: the waypoints, plus the braking point as knot 1 when there is one, plus (with
+    a deviation bound) the knots on the lines between waypoints (:mod:`.corners`)."""
+    waypoint_times_s: tuple[float, ...]
+    """When each waypoint is passed (s from the start)."""
     braking_point: Vec3 | None = None
     """Set when a start velocity could not be planned directly (see :func:`_brake_then_go`)."""
+    stops: tuple[bool, ...] = ()
+    """With a deviation bound: per waypoint, True where the vehicle stops (turns of ``stop_turn_rad`` or more, or a
+    corner that could not be flown within the bound); empty without one."""
+    deviation_m: float | None = None
+    """With a deviation bound: the largest distance from the polyline through the waypoints found by sampling
+    (:data:`.corners.DEVIATION_SAMPLES` per segment); None without one."""
 
     @classmethod
     def with_durations(
@@ -168,12 +109,21 @@ class MinSnapTrajectory(PolynomialTrajectory):
         max_acc_m_s2: float,
         yaws: YawSpec = None,
         start_vel_ned_m_s: Sequence[float] = ZERO3,
+        max_deviation_m: float | None = None,
+        stop_turn_rad: float = DEFAULT_STOP_TURN_RAD,
     ) -> MinSnapTrajectory:
-        """Min-snap through ``waypoints`` (NED, m), as fast as uniform time scaling allows within the limits.
+        """Min-snap through ``waypoints`` (NED, m) within the speed and acceleration limits.
 
         The maximum speed (m/s) and acceleration norm (m/s^2, kinematic, gravity not included) over the whole
         trajectory stay within ``max_speed_m_s`` and ``max_acc_m_s2``; the start velocity must be within the
         speed limit. Consecutive duplicate waypoints raise :class:`.base.TrajectoryError`.
+
+        ``max_deviation_m`` None: the plain optimum, as fast as uniform time scaling allows (interior velocities
+        free; C4 everywhere; the path may swing metres wide of the straight lines at sharp corners). A bound (m):
+        the corner-aware layout of :mod:`.corners`: the path stays within that distance of the polyline through
+        the waypoints (checked by sampling), corners are taken at speeds the acceleration limit allows, turns of
+        ``stop_turn_rad`` (rad, in (0, pi]) or more stop at the waypoint (C4 everywhere except at stops, where the
+        vehicle is at rest with zero velocity, acceleration and jerk, and only the snap steps).
         """
         pts = check_points("waypoints", waypoints)
         v_max = check_positive("max_speed_m_s", max_speed_m_s)
@@ -183,12 +133,18 @@ class MinSnapTrajectory(PolynomialTrajectory):
         if speed0 > v_max:
             raise TrajectoryError("start_vel_ned_m_s", start_vel_ned_m_s, f"speed {speed0:.6g} exceeds max_speed_m_s")
         per_point, fixed_yaw = resolve_yaws("yaws", yaws, pts)
+        if max_deviation_m is not None:
+            bound = check_positive("max_deviation_m", max_deviation_m)
+            stop_turn = check_positive("stop_turn_rad", stop_turn_rad)
+            if stop_turn > math.pi:
+                raise TrajectoryError("stop_turn_rad", stop_turn_rad, "must be in (0, pi]")
+            return cls._corner_aware(pts, v_max, a_max, per_point, fixed_yaw, v0, bound, stop_turn)
         values, start = _channels(pts, per_point, v0)
         durs = np.array([trapezoid_time_s(distance(pts[i], pts[i + 1]), v_max, a_max) for i in range(len(pts) - 1)])
         if speed0 == 0.0:
             coeffs = solve_min_snap(durs, values, start)
             scale = _limit_scale(durs, coeffs, v_max, a_max)
-            coeffs = _time_scale(coeffs, scale)
+            coeffs = time_scale(coeffs, scale)
             durs = durs * scale
         else:
             fitted = _fit_with_start_velocity(durs, values, start, v_max, a_max)
@@ -222,7 +178,116 @@ class MinSnapTrajectory(PolynomialTrajectory):
             traj, breaks, coeffs[:, :3, :], ycoeffs, yaw_rad=fixed_yaw, final_pos_ned_m=pts[-1], final_yaw_rad=final_yaw
         )
         traj.points = tuple(pts)
+        traj.waypoint_times_s = tuple(b for p, b in zip(pts, traj.breaks_s, strict=True) if p != traj.braking_point)
         return traj
+
+    @classmethod
+    def _corner_aware(
+        cls,
+        pts: list[Vec3],
+        v_max: float,
+        a_max: float,
+        per_point: list[float] | None,
+        fixed_yaw: float,
+        v0: Vec3,
+        bound: float,
+        stop_turn: float,
+    ) -> MinSnapTrajectory:
+        """:meth:`through` with a deviation bound: the layout of :mod:`.corners`; with a start velocity, braking
+        first (as without a bound) when that is quicker or the start velocity cannot be fitted."""
+        plan = _corner_plan(corner_layout(pts, v_max, a_max, bound, stop_turn, v0), None)
+        if v0 != ZERO3:
+            braked = _corner_brake_then_go(pts, v0, v_max, a_max, bound, stop_turn)
+            if plan is None or braked.durations_s.sum() < plan.durations_s.sum():
+                plan = braked
+        assert plan is not None
+        coeffs = plan.coeffs
+        if per_point is not None:
+            yaw = _knot_yaw(plan.durations_s, len(plan.knots), plan.waypoint_knots, per_point)
+            coeffs = np.concatenate((coeffs, yaw[:, None, :]), axis=1)
+        traj = cls._build(plan.knots, plan.durations_s, coeffs, per_point, fixed_yaw)
+        traj.waypoint_times_s = tuple(traj.breaks_s[w] for w in plan.waypoint_knots)
+        traj.braking_point = plan.braking_point
+        traj.stops = plan.stops
+        traj.deviation_m = plan.deviation_m
+        return traj
+
+
+@dataclass(frozen=True)
+class _CornerPlan:
+    """A corner-aware layout, possibly after a brake: knots, durations, (N, 3, 8) coefficients, the knot of each
+    waypoint, stops per waypoint, the sampled deviation, and the braking point (knot 1) if any."""
+
+    knots: list[Vec3]
+    durations_s: np.ndarray
+    coeffs: np.ndarray
+    waypoint_knots: list[int]
+    stops: tuple[bool, ...]
+    deviation_m: float
+    braking_point: Vec3 | None
+
+
+def _corner_plan(layout: CornerLayout | None, braking_point: Vec3 | None) -> _CornerPlan | None:
+    if layout is None:
+        return None
+    knots = [(float(k[0]), float(k[1]), float(k[2])) for k in layout.knots_ned_m]
+    return _CornerPlan(knots, layout.durations_s, layout.coeffs, list(layout.waypoint_knots), layout.stops,
+                       layout.deviation_m, braking_point)
+
+
+def _brake_point(start: Vec3, v0: Vec3, a_max: float) -> tuple[Vec3, float]:
+    """Where a straight quintic-smoothstep stop along ``v0`` at peak deceleration ``a_max`` ends, and its time."""
+    s0 = math.sqrt(v0[0] ** 2 + v0[1] ** 2 + v0[2] ** 2)
+    t_brake = BRAKE_ACC_PEAK * s0 / a_max
+    h = 0.5 * t_brake
+    return (start[0] + v0[0] * h, start[1] + v0[1] * h, start[2] + v0[2] * h), t_brake
+
+
+def _corner_brake_then_go(pts: list[Vec3], v0: Vec3, v_max: float, a_max: float, bound: float,
+                          stop_turn: float) -> _CornerPlan:
+    """Brake to rest along the start velocity (as :func:`_brake_then_go`), then the corner-aware layout from the
+    braking point through the other waypoints (the deviation is measured from that polyline)."""
+    brake_point, t_brake = _brake_point(pts[0], v0, a_max)
+    start = np.zeros((3, 3))
+    start[0] = v0
+    brake = solve_min_snap(np.array([t_brake]), np.array([pts[0], brake_point]), start)
+    dropped = distance(brake_point, pts[1]) < DUPLICATE_TOLERANCE_M  # the brake ends on waypoint 1
+    rest_pts = [brake_point, *pts[2:]] if dropped else [brake_point, *pts[1:]]
+    if len(rest_pts) < 2:
+        return _CornerPlan([pts[0], brake_point], np.array([t_brake]), brake, [0, 1], (False, False), 0.0,
+                           brake_point)
+    rest = corner_layout(rest_pts, v_max, a_max, bound, stop_turn)
+    assert rest is not None  # from rest it always fits
+    knots = [pts[0], *[(float(k[0]), float(k[1]), float(k[2])) for k in rest.knots_ned_m]]
+    if dropped:  # waypoint 1 is the braking point (rest waypoint 0)
+        wknots = [0, 1, *[w + 1 for w in rest.waypoint_knots[1:]]]
+        stops = (False, False, *rest.stops[1:])
+    else:
+        wknots = [0, *[w + 1 for w in rest.waypoint_knots[1:]]]
+        stops = (False, *rest.stops[1:])
+    return _CornerPlan(knots, np.concatenate(([t_brake], rest.durations_s)),
+                       np.concatenate((brake, rest.coeffs), axis=0), wknots, stops, rest.deviation_m, brake_point)
+
+
+def _knot_yaw(durations_s: np.ndarray, knot_count: int, waypoint_knots: Sequence[int],
+              yaws: Sequence[float]) -> np.ndarray:
+    """(N, 8) yaw coefficients for the knots' segments: the plain min-snap yaw through the per-waypoint (unwrapped)
+    yaws with the waypoints' times (at rest at both ends, C4), each waypoint-to-waypoint polynomial re-expanded
+    about the start of every segment it spans. (Leaving the yaw free at the knots between waypoints instead makes
+    long chains of free values that are numerically singular.)"""
+    breaks = np.concatenate(([0.0], np.cumsum(durations_s)))
+    wk = np.asarray(waypoint_knots)
+    legs = solve_min_snap(np.diff(breaks[wk]), np.asarray(yaws, dtype=float)[:, None])[:, 0, :]  # (W-1, 8)
+    leg_of = np.searchsorted(wk, np.arange(knot_count - 1), side="right") - 1  # the leg each segment lies in
+    offset = breaks[:-1] - breaks[wk[leg_of]]  # segment start, in the leg's local time
+    # Taylor shift: q(tau) = p(offset + tau); q_k = sum_{m >= k} C(m, k) offset^(m - k) p_m
+    expo = np.clip(_POW8[None, :] - _POW8[:, None], 0, None)  # (k, m) -> m - k
+    shift = _BINOM[None, :, :] * offset[:, None, None] ** expo[None, :, :]  # (N, k, m)
+    return np.einsum("nkm,nm->nk", shift, legs[leg_of])
+
+
+_POW8 = np.arange(8)
+_BINOM = np.array([[math.comb(m, k) if m >= k else 0 for m in range(8)] for k in range(8)], dtype=float)
 
 
 def _channels(pts: list[Vec3], yaws: list[float] | None, v0: Vec3) -> tuple[np.ndarray, np.ndarray]:
@@ -285,7 +350,7 @@ def _brake_then_go(
     rest = solve_min_snap(durs, rest_values)
     scale = _limit_scale(durs, rest, v_max, a_max)
     all_durs = np.concatenate(([t_brake], durs * scale))
-    coeffs = np.concatenate((brake, _time_scale(rest, scale)), axis=0)
+    coeffs = np.concatenate((brake, time_scale(rest, scale)), axis=0)
     return all_durs, coeffs, np.concatenate((values[:1], rest_values), axis=0)
 
 

@@ -16,6 +16,7 @@ from autopilot.trajectory.base import (
     distance,
     resolve_yaws,
 )
+from autopilot.trajectory.corners import DEFAULT_STOP_TURN_RAD
 from autopilot.trajectory.hold import Hold
 from autopilot.trajectory.minsnap import MinSnapTrajectory
 from autopilot.trajectory.waypoints import PaperWaypointTrajectory
@@ -32,6 +33,8 @@ def plan_through(
     kind: PlanKind = "minsnap",
     yaws: YawSpec = None,
     start_vel_ned_m_s: Sequence[float] = ZERO3,
+    max_deviation_m: float | None = None,
+    stop_turn_rad: float = DEFAULT_STOP_TURN_RAD,
 ) -> Trajectory:
     """A trajectory through ``points`` (NED, m; typically the vehicle's position first), at rest at the end.
 
@@ -40,7 +43,9 @@ def plan_through(
     duplicate points are dropped here (with their per-point yaw: the first of each run is kept); if a single
     distinct point remains, the result is a :class:`.hold.Hold` there, with the last given yaw, and duration 0.
     ``start_vel_ned_m_s`` (the vehicle's velocity) is honoured by ``"minsnap"`` only; the paper's kinds start at
-    rest and reject a non-zero start velocity.
+    rest and reject a non-zero start velocity. ``max_deviation_m`` and ``stop_turn_rad``: the corner-aware
+    minimum snap (:meth:`.minsnap.MinSnapTrajectory.through`, :mod:`.corners`), for ``"minsnap"``; the paper's
+    ``"paper"`` flies straight lines anyway (it stops at every point), and ``"paper_smooth"`` ignores them.
     """
     if kind not in PLAN_KINDS:
         raise TrajectoryError("kind", kind, f"must be one of {PLAN_KINDS}")
@@ -60,7 +65,8 @@ def plan_through(
         last_yaw = fixed_yaw if per_point is None else per_point[-1]
         return Hold(kept[0], last_yaw, duration_s=0.0)
     if kind == "minsnap":
-        return MinSnapTrajectory.through(kept, v, a, yaws=kept_yaws, start_vel_ned_m_s=v0)
+        return MinSnapTrajectory.through(kept, v, a, yaws=kept_yaws, start_vel_ned_m_s=v0,
+                                         max_deviation_m=max_deviation_m, stop_turn_rad=stop_turn_rad)
     if v0 != ZERO3:
         raise TrajectoryError("start_vel_ned_m_s", start_vel_ned_m_s, f"kind {kind!r} starts at rest; use 'minsnap'")
     return PaperWaypointTrajectory(kept, v, a, yaws=kept_yaws, continuity="stop" if kind == "paper" else "smooth")

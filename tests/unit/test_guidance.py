@@ -273,9 +273,45 @@ def test_limits_come_from_the_parameters() -> None:
     store.set("MPC_XY_CRUISE", 3.0)
     store.set("MIS_TRAJ_TYPE", 2)
     store.set("MPC_LAND_SPEED", 2.0)
+    store.set("MIS_PATH_DEV", 0.8)
+    store.set("MIS_STOP_TURN", 120.0)
     lim = GuidanceLimits.from_params(store)
     assert lim.cruise_xy_m_s == 3.0 and lim.traj_kind == "paper_smooth"
     assert lim.land_speed_m_s == store.get("MPC_Z_VEL_MAX_DN")  # the land speed never exceeds the descent limit
+    assert lim.path_dev_m == pytest.approx(0.8) and lim.stop_turn_rad == pytest.approx(math.radians(120.0))
+
+
+def _polyline_distance(p: Vec3, path: list[Vec3]) -> float:
+    best = math.inf
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        d = [b[i] - a[i] for i in range(3)]
+        rel = [p[i] - a[i] for i in range(3)]
+        w = min(1.0, max(0.0, sum(x * y for x, y in zip(rel, d, strict=True)) / sum(x * x for x in d)))
+        best = min(best, math.dist(p, tuple(a[i] + w * d[i] for i in range(3))))
+    return best
+
+
+@pytest.mark.parametrize("cruise", [2.0, 5.0])
+def test_leg_round_a_square_keeps_near_the_lines_unless_the_bound_is_off(cruise: float) -> None:
+    # GIVEN a 20 m square leg from where the vehicle is, WHEN planned with the default MIS_PATH_DEV (0.5 m),
+    # THEN the setpoints keep within it of the lines between the points (and pass every point) within the limits;
+    # with MIS_PATH_DEV 0 (plain minimum snap) the corners swing metres wide.
+    start = (0.0, 0.0, -3.0)
+    points = [(20.0, 0.0, -3.0), (20.0, 20.0, -3.0), (0.0, 20.0, -3.0), (0.0, 0.0, -3.0)]
+    path = [start, *points]
+    bounded = Guidance(_limits(cruise_xy_m_s=cruise))
+    assert bounded.limits.path_dev_m == 0.5
+    bounded.plan_leg(0.0, state(start), points)
+    sps = samples(bounded, 0.0, plan_duration(bounded, 0.0))
+    assert max(_polyline_distance(p.pos_ned_m, path) for p in sps) <= 0.5
+    for wp in points:
+        assert min(math.dist(p.pos_ned_m, wp) for p in sps) < 0.05
+    assert max(hspeed(p) for p in sps) <= cruise * (1 + GEN_TOL)
+    assert max(hacc(p) for p in sps) <= LIMITS.acc_hor_m_s2 * (1 + GEN_TOL)
+    plain = Guidance(_limits(cruise_xy_m_s=cruise, path_dev_m=0.0))
+    plain.plan_leg(0.0, state(start), points)
+    wide = samples(plain, 0.0, plan_duration(plain, 0.0))
+    assert max(_polyline_distance(p.pos_ned_m, path) for p in wide) > 5.0
 
 
 def test_leg_from_faster_than_the_limit_slows_down_first() -> None:

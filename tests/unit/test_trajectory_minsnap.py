@@ -243,3 +243,31 @@ def test_invalid_input_names_the_field(kwargs: dict, field: str) -> None:
     assert err.value.field == field
     assert isinstance(err.value, ValueError)
     assert field in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("pts", "v_max", "a_max"),
+    [
+        # a speed maximum just after a joint (the old limit search gave 2.0000224 m/s when sampled)
+        ([(0.0, 0.0, 0.0), (-0.6039223165350696, 0.8761665644516173, 0.4696297544484112),
+          (-1.1774115785873123, -0.0378709949911914, 1.1283347045472996),
+          (-0.5289010223226434, 1.0590782867553252, 1.5804453404401733),
+          (-0.948676921737704, 1.9227794894271173, 2.6444883601939857),
+          (-0.7239447672129754, 1.4077842574925792, 2.120376634726412),
+          (-0.8763617606450878, 1.9084689231230216, 1.4971672655490067)], 2.0, 3.0),
+        # an acceleration maximum between a joint and the next grid point (was 2.0041 m/s^2)
+        ([(0.0, 0.0, 0.0), (0.7940484024174141, 0.11345183866259072, 0.8275654494446695),
+          (-0.08194257207859601, 0.8534252974155887, 0.27770060561367493)], 2.0, 2.0),
+    ],
+)
+def test_limits_hold_near_joints_when_sampled_densely(pts: list[tuple[float, float, float]], v_max: float,
+                                                      a_max: float) -> None:
+    # GIVEN waypoints whose extreme speed or acceleration lies within one search-grid step of a joint,
+    # THEN the limits hold to rounding everywhere (every segment sampled at 4001 points), and one is binding.
+    traj = MinSnapTrajectory.through(pts, v_max, a_max)
+    tau = np.diff(traj.breaks_s)[:, None] * np.linspace(0.0, 1.0, 4001)[None, :]
+    powers = tau[:, None, :] ** np.arange(8)[None, :, None]
+    speed = np.linalg.norm(np.matmul(traj.pos_coeffs @ _DERIV[1].T, powers), axis=1).max()
+    acc = np.linalg.norm(np.matmul(traj.pos_coeffs @ _DERIV[2].T, powers), axis=1).max()
+    assert speed <= v_max * (1 + 1e-9) and acc <= a_max * (1 + 1e-9)
+    assert max(speed / v_max, acc / a_max) > 1 - 1e-6

@@ -34,6 +34,10 @@ GENERATORS: dict[str, Callable[[], Trajectory]] = {
     "minsnap": lambda: MinSnapTrajectory.through(POINTS, 1.5, 2.0, yaws=YAWS),
     "minsnap_travel": lambda: MinSnapTrajectory.through(POINTS, 1.5, 2.0, yaws="travel"),
     "minsnap_start_vel": lambda: MinSnapTrajectory.through(POINTS, 1.5, 2.0, start_vel_ned_m_s=(0.5, -0.5, 0.2)),
+    "minsnap_bounded": lambda: MinSnapTrajectory.through(POINTS, 1.5, 2.0, yaws=YAWS, max_deviation_m=0.2),
+    "minsnap_bounded_start_vel": lambda: MinSnapTrajectory.through(
+        POINTS, 1.5, 2.0, yaws="travel", start_vel_ned_m_s=(-0.5, 0.5, 0.2), max_deviation_m=0.2
+    ),
     "point_to_point": lambda: point_to_point((0.0, 0.0, 0.0), (3.0, -4.0, -2.0), 2.0, 1.5, 0.0, 2.0),
     "sequence": lambda: TrajectorySequence(
         [
