@@ -57,6 +57,8 @@ CAPABILITIES = (
 )
 
 MSG_ID_PROTOCOL_VERSION = 300
+POSITION_TARGET_TYPE_MASK = 0
+"""POSITION_TARGET_LOCAL_NED.type_mask: every field (position, velocity, acceleration, yaw, yaw rate) is set."""
 
 # MAV_SYS_STATUS_SENSOR bits
 _S = m2
@@ -90,6 +92,7 @@ STREAMS: tuple[StreamSpec, ...] = (
     StreamSpec(m2.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, "ATTITUDE_QUATERNION", 0.1),
     StreamSpec(m2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "GLOBAL_POSITION_INT", 0.1),
     StreamSpec(m2.MAVLINK_MSG_ID_LOCAL_POSITION_NED, "LOCAL_POSITION_NED", 0.1),
+    StreamSpec(m2.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, "POSITION_TARGET_LOCAL_NED", 0.1),
     StreamSpec(m2.MAVLINK_MSG_ID_VFR_HUD, "VFR_HUD", 0.25),
     StreamSpec(m2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, "EXTENDED_SYS_STATE", 0.5),
     StreamSpec(m2.MAVLINK_MSG_ID_SYS_STATUS, "SYS_STATUS", 1.0),
@@ -303,6 +306,7 @@ class MessageFactory:
             m2.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self.attitude_quaternion,
             m2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self.global_position_int,
             m2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self.local_position_ned,
+            m2.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self.position_target_local_ned,
             m2.MAVLINK_MSG_ID_VFR_HUD: self.vfr_hud,
             m2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self.extended_sys_state,
             m2.MAVLINK_MSG_ID_BATTERY_STATUS: self.battery_status,
@@ -430,6 +434,20 @@ class MessageFactory:
         x, y, z = st.pos_ned_m
         vx, vy, vz = st.vel_ned_m_s
         return self._mav.local_position_ned_encode(st.time_usec // 1000 & 0xFFFFFFFF, x, y, z, vx, vy, vz)
+
+    def position_target_local_ned(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
+        """The guidance setpoint the controller follows (position, velocity, acceleration, yaw), as PX4
+        streams it; nothing while the vehicle is on the ground or disarmed (no setpoint)."""
+        st = snap.status
+        if st is None or st.setpoint is None:
+            return None
+        sp = st.setpoint
+        x, y, z = sp.pos_ned_m
+        vx, vy, vz = sp.vel_ned_m_s
+        ax, ay, az = sp.acc_ned_m_s2
+        return self._mav.position_target_local_ned_encode(
+            st.time_usec // 1000 & 0xFFFFFFFF, m2.MAV_FRAME_LOCAL_NED, POSITION_TARGET_TYPE_MASK,
+            x, y, z, vx, vy, vz, ax, ay, az, sp.yaw_rad, sp.yaw_rate_rad_s)
 
     def vfr_hud(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
         st = snap.status

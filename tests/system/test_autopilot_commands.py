@@ -37,6 +37,10 @@ def near(msg: Any, target: tuple[float, float, float], tol_m: float) -> bool:
 def test_offboard_setpoints_loss_reposition_and_rtl(tmp_path: Path) -> None:
     with Stack(tmp_path, speed="10") as st, st.client() as c:
         arm_and_take_off(c, 3.0)
+        # holding after the takeoff, the vehicle streams the setpoint it follows (as PX4 does)
+        sp = c.recv("POSITION_TARGET_LOCAL_NED", 5.0)
+        assert sp is not None and sp.coordinate_frame == m2.MAV_FRAME_LOCAL_NED
+        assert abs(sp.z + 3.0) < 0.05 and math.hypot(sp.x, sp.y) < 0.2 and math.hypot(sp.vx, sp.vy) < 0.05
         target = (4.0, 2.0, -4.0)
 
         def setpoint() -> None:
