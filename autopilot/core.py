@@ -927,6 +927,10 @@ class AutopilotCore:
     def state(self) -> VehicleState | None:
         return self._state
 
+    def current_setpoint(self) -> TrajectoryPoint | None:
+        """The guidance setpoint of the last frame (None on the ground or disarmed); cheaper than status()."""
+        return self._setpoint
+
     def status(self) -> VehicleStatus:
         """A snapshot after the last step (see :class:`VehicleStatus`)."""
         st = self._state

@@ -12,12 +12,17 @@ accelerometer of ``HIL_SENSOR``, converting MAVLink wire units to SI once, here:
 - body rates: rad/s FRD (float32);
 - specific force: HIL_SENSOR xacc, yacc, zacc in m/s^2 FRD (noisy when the sim's noise is on).
 
+Rates and specific force are taken as the frame carries them (floats from the wire; a hand-built frame
+with integer fields keeps them as integers, which compute the same).
+
 Pure: no I/O, no clocks.
 """
 
 from __future__ import annotations
 
-from autopilot.frames import GeoPoint, Vec3, ned_from_geodetic, quat_normalize
+import math
+
+from autopilot.frames import EARTH_RADIUS_M, GeoPoint
 from autopilot.hil import HilStateQuaternion, SimFrame
 from autopilot.types import VehicleState
 
@@ -41,17 +46,21 @@ def origin_of(frame: SimFrame) -> GeoPoint:
 def state_from_frame(frame: SimFrame, origin: GeoPoint) -> VehicleState:
     """The vehicle state (SI, NED around ``origin``) carried by one frame; time is the frame's time_usec."""
     s = frame.state
-    lat, lon, alt = geodetic_of(s)
-    pos: Vec3 = ned_from_geodetic(origin, lat, lon, alt)
-    vel: Vec3 = (s.vx * CM_S, s.vy * CM_S, s.vz * CM_S)
-    q = s.attitude_quaternion
-    quat = quat_normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
     imu = frame.sensor
+    # ned_from_geodetic(origin, *geodetic_of(s)) and quat_normalize, inlined (the same arithmetic): this runs
+    # on every frame.
+    lat0 = origin.lat_deg
+    north = math.radians(s.lat * DEG_E7 - lat0) * EARTH_RADIUS_M
+    east = math.radians(s.lon * DEG_E7 - origin.lon_deg) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+    qw, qx, qy, qz = s.attitude_quaternion
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if n == 0.0:
+        raise ValueError("cannot normalize a zero quaternion")
     return VehicleState(
-        time_s=frame.time_usec * 1e-6,
-        pos_ned_m=pos,
-        vel_ned_m_s=vel,
-        q_ned_frd=quat,
-        rate_frd_rad_s=(float(s.rollspeed), float(s.pitchspeed), float(s.yawspeed)),
-        specific_force_frd_m_s2=(float(imu.xacc), float(imu.yacc), float(imu.zacc)),
+        imu.time_usec * 1e-6,
+        (north, east, origin.alt_m - s.alt * MM),
+        (s.vx * CM_S, s.vy * CM_S, s.vz * CM_S),
+        (qw / n, qx / n, qy / n, qz / n),
+        (s.rollspeed, s.pitchspeed, s.yawspeed),
+        (imu.xacc, imu.yacc, imu.zacc),
     )

@@ -34,7 +34,7 @@ from autopilot.hil import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorCont
 from autopilot.mixer import Mixer
 from autopilot.params import ParamStore
 from autopilot.trajectory import Trajectory
-from autopilot.types import NO_SATURATION, MixerOutput, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.types import NO_SATURATION, MixerOutput, Saturation, TrajectoryPoint, VehicleState, Wrench, fast_init
 from autopilot.vehicle import Airframe
 
 MODE_FLAG_CUSTOM_MODE_ENABLED = 1
@@ -47,6 +47,7 @@ class FollowerError(ValueError):
     """Invalid follower configuration (names the argument and value)."""
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class FollowerStep:
     """What one :meth:`TrajectoryFollower.step` computed (SI units, NED around the follower's origin)."""
@@ -108,6 +109,8 @@ class TrajectoryFollower:
         self._saturation: Saturation = NO_SATURATION
         self._applied: Wrench = _ZERO_WRENCH
         self.last: FollowerStep | None = None
+        # Looked up once, not per frame: a failed getattr(controller, "alpha_hat", None) costs an exception.
+        self._has_alpha = hasattr(self.controller, "alpha_hat")
 
     def reset(self) -> None:
         """Back to the state before the first frame (controller and estimator reset too)."""
@@ -144,14 +147,15 @@ class TrajectoryFollower:
             if self.compensate:
                 compensating = wind.valid
                 self.controller.set_disturbance_force_ned(wind.force_ned_n if wind.valid else (0.0, 0.0, 0.0))
-        extra = tuple(e.update(state, self._applied, dt_s) for e in self.extra_estimators)
+        extra = (tuple(e.update(state, self._applied, dt_s) for e in self.extra_estimators) if self.extra_estimators
+                 else ())
 
         setpoint = self.trajectory.sample(state.time_s - self._start_time_s)
         wrench = self.controller.update(state, setpoint, dt_s, self._saturation)
         out = self.mixer.mix(wrench)
         self._saturation = out.saturation
         self._applied = out.achieved
-        alpha = getattr(self.controller, "alpha_hat", None)
+        alpha = self.controller.alpha_hat if self._has_alpha else None  # type: ignore[attr-defined]
         self.last = FollowerStep(time_s=state.time_s, state=state, setpoint=setpoint, wrench=wrench, mixer=out,
                                  wind=wind, extra_wind=extra, compensating=compensating, alpha_hat=alpha)
         return HilActuatorControls(time_usec=t_usec, controls=out.commands + _UNUSED_CONTROLS,

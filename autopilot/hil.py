@@ -5,12 +5,15 @@ HIL_ACTUATOR_CONTROLS (93), with pymavlink's field names and MAVLink's wire unit
 gauss, hPa). Conversion to SI happens in the code that builds or reads them, nowhere else.
 
 The fast codec for these hot messages lives in :mod:`autopilot.hil_codec` and is tested
-byte-identical to pymavlink.
+byte-identical to pymavlink. The records are frozen dataclasses with the faster ``__init__`` of
+:func:`autopilot.types.fast_init` (they are built several times per frame).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from autopilot.types import fast_init
 
 # HIL_SENSOR.fields_updated bits (PX4 SimulatorMavlink SensorSource)
 FIELDS_ACCEL = 0b111
@@ -28,6 +31,7 @@ FLAG_LOCKSTEP = 1
 """Bit 0 of ``HilActuatorControls.flags``: the autopilot runs in lockstep."""
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class HilSensor:
     time_usec: int
@@ -52,6 +56,7 @@ class HilSensor:
     id: int = 0
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class HilStateQuaternion:
     """Ground truth."""
@@ -80,6 +85,7 @@ class HilStateQuaternion:
     """mG, FRD (specific force)."""
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class HilGps:
     time_usec: int
@@ -105,6 +111,7 @@ class HilGps:
     yaw: int = 0
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class HilActuatorControls:
     time_usec: int
@@ -121,6 +128,7 @@ class HilActuatorControls:
         return bool(self.mode & MODE_FLAG_SAFETY_ARMED)
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class SimFrame:
     """One lockstep frame from the simulator: what the autopilot receives per physics frame."""

@@ -28,7 +28,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from operator import attrgetter, itemgetter
+from operator import attrgetter
 from typing import Any, Union
 
 from fastcrc import crc16
@@ -142,31 +142,19 @@ def _make_spec(msgcls: Any, record_cls: type) -> _Spec:
     if len(flat_formats) != len(flat_names):
         raise ImportError(f"{msgcls.msgname}: struct format {msgcls.unpacker.format!r} does not match its fields")
 
-    # Unpacked flat values (wire order, arrays expanded) -> record fields (record order).
-    build: Callable[[tuple[Any, ...]], Any]
-    if array_index < 0:
-        perm = tuple(wire_names.index(n) for n in record_names)
-        if perm == tuple(range(len(perm))):
-            def build(v: tuple[Any, ...]) -> Any:
-                return record_cls(*v)
-        else:
-            pick = itemgetter(*perm)
-
-            def build(v: tuple[Any, ...]) -> Any:
-                return record_cls(*pick(v))
-    else:
-        i, k = array_index, array_index + array_len
-        array_name = wire_names[array_index]
-        flat_index = {n: (j if j < array_index else j + array_len - 1) for j, n in enumerate(wire_names)}
-        scalar_at = tuple(flat_index[n] for n in record_names if n != array_name)
-        if len(scalar_at) < 2:  # itemgetter of one index returns a value, not a tuple
-            raise ImportError(f"{msgcls.msgname}: this codec expects at least two fields besides the array")
-        scalars = itemgetter(*scalar_at)
-        at = record_names.index(array_name)
-
-        def build(v: tuple[Any, ...]) -> Any:
-            s = scalars(v)
-            return record_cls(*s[:at], v[i:k], *s[at:])
+    # Unpacked flat values (wire order, arrays expanded) -> record fields (record order): a function
+    # generated from the index map, e.g. for HIL_ACTUATOR_CONTROLS (wire order time_usec, flags, controls[16],
+    # mode) ``def build(v): return record(v[0], v[2:18], v[18], v[1])``: one call with plain indexing, the
+    # cheapest way to reorder (itemgetter plus star-arguments costs twice as much per frame).
+    flat_index = {n: (j if array_index < 0 or j <= array_index else j + array_len - 1)
+                  for j, n in enumerate(wire_names)}
+    args = [f"v[{flat_index[n]}:{flat_index[n] + array_len}]" if lengths[n] else f"v[{flat_index[n]}]"
+            for n in record_names]
+    if args == [f"v[{j}]" for j in range(len(args))]:
+        args = ["*v"]  # already in record order (HIL_SENSOR, HIL_GPS)
+    namespace: dict[str, Any] = {"record": record_cls}
+    exec(f"def build(v):\n    return record({', '.join(args)})\n", namespace)  # field indices only
+    build: Callable[[tuple[Any, ...]], Any] = namespace["build"]
 
     return _Spec(
         name=msgcls.msgname,
@@ -191,6 +179,11 @@ _STATE = _make_spec(mavlink2.MAVLink_hil_state_quaternion_message, HilStateQuate
 _GPS = _make_spec(mavlink2.MAVLink_hil_gps_message, HilGps)
 _ACTUATORS = _make_spec(mavlink2.MAVLink_hil_actuator_controls_message, HilActuatorControls)
 _BY_ID: dict[int, _Spec] = {s.msg_id: s for s in (_SENSOR, _STATE, _GPS, _ACTUATORS)}
+_DECODERS: dict[int, tuple[bytes, int, Callable[[bytes, int], tuple[Any, ...]], Callable[[bytes], tuple[Any, ...]],
+                           bytes, Callable[[tuple[Any, ...]], Any]]] = {
+    s.msg_id: (s.crc_extra_byte, s.struct.size, s.struct.unpack_from, s.struct.unpack, s.zeros, s.build)
+    for s in _BY_ID.values()}
+"""What :func:`decode` needs per message id, as one tuple (one dict lookup per frame, no attribute lookups)."""
 
 MSG_ID_HIL_SENSOR = _SENSOR.msg_id
 MSG_ID_HIL_STATE_QUATERNION = _STATE.msg_id
@@ -241,13 +234,22 @@ def _make_encoder(spec: _Spec, from_values: bool = False) -> Callable[[Any, int,
     crc = _crc
     extra = spec.crc_extra_byte
     id_low, id_high = spec.header_id_low, spec.header_id_high
-    i = spec.array_index
+    # The values to pack, in wire order with the array expanded, from one generated expression, e.g. for
+    # HIL_ACTUATOR_CONTROLS records ``(m.time_usec, m.flags, *m.controls, m.mode)`` and for HIL_STATE_QUATERNION
+    # values ``(m[0], *m[1], m[2], ...)`` (cheaper than attrgetter plus slicing around the array).
+    items = [f"{'*' if j == spec.array_index else ''}{f'm[{j}]' if from_values else f'm.{name}'}"
+             for j, name in enumerate(spec.wire_names)]
+    if from_values and spec.array_index < 0:
+        items = ["*m"]  # the values are already flat (HIL_SENSOR)
+    namespace: dict[str, Any] = {}
+    exec(f"def flat(m):\n    return ({', '.join(items)},)\n", namespace)  # field names only
+    flat: Callable[[Any], tuple[Any, ...]] = namespace["flat"]
 
     def encode_message(m: Any, seq: int, sysid: int, compid: int) -> bytes:
-        values = m if from_values else getter(m)
         try:
-            payload = pack(*values) if i < 0 else pack(*values[:i], *values[i], *values[i + 1:])
-        except (struct.error, OverflowError, TypeError) as exc:
+            payload = pack(*flat(m))
+        except (struct.error, OverflowError, TypeError, IndexError) as exc:
+            values = tuple(m) if from_values else getter(m)
             raise _encode_error(spec, values, exc) from exc
         payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros, keeps one byte
         try:
@@ -313,53 +315,51 @@ def decode(datagram: bytes | bytearray | memoryview, stats: DecodeStats | None =
 
     Never raises on malformed input.
     """
-    if stats is None:
-        stats = DecodeStats()
     buf = bytes(datagram) if not isinstance(datagram, bytes) else datagram
     out: list[HilMessage] = []
     n = len(buf)
     off = 0
+    bad = stats if stats is not None else DecodeStats()  # where the skipped frames are counted
     while off < n:
         if buf[off] != MAGIC_V2:
             nxt = buf.find(MAGIC_V2, off + 1)
-            stats.garbage_bytes += (n if nxt < 0 else nxt) - off
+            bad.garbage_bytes += (n if nxt < 0 else nxt) - off
             if nxt < 0:
                 break
             off = nxt
             continue
         if n - off < MIN_FRAME_LEN:
-            stats.truncated += 1
+            bad.truncated += 1
             break
         mlen = buf[off + 1]
         incompat = buf[off + 2]
         crc_at = off + HEADER_LEN + mlen
         end = crc_at + CHECKSUM_LEN
-        if incompat & IFLAG_SIGNED:
+        if incompat:
+            if incompat & ~IFLAG_SIGNED:
+                bad.bad_flags += 1
+                off += 1
+                continue
             end += SIGNATURE_LEN
-        if incompat & ~IFLAG_SIGNED:
-            stats.bad_flags += 1
-            off += 1
-            continue
         if end > n:
-            stats.truncated += 1
+            bad.truncated += 1
             off += 1
             continue
-        spec = _BY_ID.get(buf[off + 7] | (buf[off + 8] << 8) | (buf[off + 9] << 16))
-        if spec is None:
-            stats.unknown_id += 1
+        dec = _DECODERS.get(buf[off + 7] | (buf[off + 8] << 8) | (buf[off + 9] << 16))
+        if dec is None:
+            bad.unknown_id += 1
             off = end
             continue
-        crc = _crc(spec.crc_extra_byte, _crc(buf[off + 1:crc_at], _CRC_INIT))
-        if crc != buf[crc_at] | (buf[crc_at + 1] << 8):
-            stats.bad_crc += 1
+        crc_extra, size, unpack_from, unpack, zeros, build = dec
+        if _crc(crc_extra, _crc(buf[off + 1:crc_at], _CRC_INIT)) != buf[crc_at] | (buf[crc_at + 1] << 8):
+            bad.bad_crc += 1
             off += 1
             continue
-        size = spec.struct.size
         if mlen >= size:
-            values = spec.struct.unpack_from(buf, off + HEADER_LEN)
+            out.append(build(unpack_from(buf, off + HEADER_LEN)))
         else:
-            values = spec.struct.unpack(buf[off + HEADER_LEN:crc_at] + spec.zeros[mlen:])
-        out.append(spec.build(values))
-        stats.frames += 1
+            out.append(build(unpack(buf[off + HEADER_LEN:crc_at] + zeros[mlen:])))
         off = end
+    if stats is not None:
+        stats.frames += len(out)
     return out

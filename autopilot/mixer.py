@@ -41,6 +41,8 @@ PARAMS: tuple[ParamSpec, ...] = (
               "Motor command (0..1 of full speed) each armed motor keeps at least (idle spin)"),
 )
 
+_sqrt = math.sqrt
+
 _REL_TOL = 1e-9
 """Relative tolerance under which an achieved channel counts as delivered (not saturated)."""
 
@@ -121,10 +123,13 @@ class Mixer:
     # ---- the mix ---------------------------------------------------------------------------------------
     def mix(self, wrench: Wrench) -> MixerOutput:
         """Motor commands (0..1, motor index order) for a demanded wrench, desaturated by priority."""
-        self._sync()
+        p = self._params
+        if p is not None and p.version != self._params_version:
+            self._sync()
         thrust = wrench.thrust_n
         tx, ty, tz = wrench.torque_frd_nm
-        if not (math.isfinite(thrust) and math.isfinite(tx) and math.isfinite(ty) and math.isfinite(tz)):
+        isfinite = math.isfinite
+        if not (isfinite(thrust) and isfinite(tx) and isfinite(ty) and isfinite(tz)):
             raise MixerError(f"wrench must be finite, got thrust_n={thrust!r} torque_frd_nm={wrench.torque_frd_nm!r}")
         f_lo = self.thrust_min_n
         f_hi = self.thrust_max_n
@@ -135,8 +140,14 @@ class Mixer:
         f2 = thrust * ct[2] + tx * cx[2] + ty * cy[2] + tz * cz[2]
         f3 = thrust * ct[3] + tx * cx[3] + ty * cy[3] + tz * cz[3]
         if f_lo <= f0 <= f_hi and f_lo <= f1 <= f_hi and f_lo <= f2 <= f_hi and f_lo <= f3 <= f_hi:
-            return MixerOutput(commands=(self._command(f0), self._command(f1), self._command(f2), self._command(f3)),
-                               thrusts_n=(f0, f1, f2, f3), achieved=wrench, saturation=NO_SATURATION)
+            # _command() four times, inlined (the 500 Hz path): thrust = k_f w^2, w = command * w_max
+            k, r = self._inv_kf, self._inv_wmax
+            c0 = _sqrt(f0 * k) * r if f0 > 0.0 else 0.0
+            c1 = _sqrt(f1 * k) * r if f1 > 0.0 else 0.0
+            c2 = _sqrt(f2 * k) * r if f2 > 0.0 else 0.0
+            c3 = _sqrt(f3 * k) * r if f3 > 0.0 else 0.0
+            return MixerOutput((c0 if c0 < 1.0 else 1.0, c1 if c1 < 1.0 else 1.0, c2 if c2 < 1.0 else 1.0,
+                                c3 if c3 < 1.0 else 1.0), (f0, f1, f2, f3), wrench, NO_SATURATION)
         return self._desaturate(thrust, tx, ty, tz)
 
     def _command(self, thrust_n: float) -> float:

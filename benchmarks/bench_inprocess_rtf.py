@@ -10,9 +10,12 @@ each controller, and :class:`autopilot.core.AutopilotCore` (the whole flight sta
 holding a hover after a scripted take-off; and, as the floor, no autopilot at all (fixed hover commands: the
 plant, the frames, the codec and the runner only). Sensor noise on. Each with and without the codec round trip.
 
-Then a per-frame profile (us per frame) of the same loop taken apart, stage by stage: plant sensors, frame
-building, codec (encode + decode of the frame and of the reply), state estimate, trajectory, controller,
-mixer, plant step; each stage timed with ``perf_counter_ns`` around it (about 0.1 us of timer cost per stage).
+Then a per-frame profile (us per frame) of the same loop taken apart, stage by stage, as the runner does it:
+plant sensors (the readings and the true state), building the frame's field values (:mod:`sitl.hil_frames`),
+the codec (encode + decode of the frame, and of the reply), state estimate, trajectory, controller, mixer,
+plant step; each stage timed with ``perf_counter_ns`` around it (about 0.1 us of timer cost per stage). The
+stages run back to back with nothing else in between, so they cost less than inside the whole loop (where
+each stage finds less of its code and data in the CPU caches): the "RTF bound" is an upper bound.
 
     python benchmarks/bench_inprocess_rtf.py [--seconds S] [--reps R]
 """
@@ -37,11 +40,12 @@ from autopilot.estimate import state_from_frame  # noqa: E402
 from autopilot.follower import TrajectoryFollower  # noqa: E402
 from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame  # noqa: E402
 from autopilot.hil_codec import (  # noqa: E402
+    DecodeStats,
     decode,
     encode_hil_actuator_controls,
     encode_hil_gps,
-    encode_hil_sensor,
-    encode_hil_state_quaternion,
+    encode_hil_sensor_values,
+    encode_hil_state_quaternion_values,
 )
 from autopilot.mixer import Mixer  # noqa: E402
 from autopilot.param_table import make_param_store  # noqa: E402
@@ -49,7 +53,7 @@ from autopilot.script import ScriptedStart, parse_script  # noqa: E402
 from autopilot.trajectory import Helix  # noqa: E402
 from autopilot.types import NO_SATURATION  # noqa: E402
 from autopilot.vehicle import Airframe, load_airframe  # noqa: E402
-from sitl.hil_frames import build_frame  # noqa: E402
+from sitl.hil_frames import gps_message, sensor_values, state_values  # noqa: E402
 from sitl.plant import Plant, PlantConfig  # noqa: E402
 from sitl.runner import Autopilot, Runner, ScriptedCore  # noqa: E402
 
@@ -117,6 +121,7 @@ def profile(airframe: Airframe, controller: str, seconds: float) -> dict[str, fl
     acc: dict[str, int] = dict.fromkeys(("plant sensors", "build frame", "codec: frame out", "state estimate",
                                          "trajectory", "controller", "mixer", "codec: reply back", "plant step"), 0)
     clock = time.perf_counter_ns
+    stats = DecodeStats()
     saturation = NO_SATURATION
     seq = 0
     frames = int(seconds * 1e6 / FRAME_USEC)
@@ -124,17 +129,21 @@ def profile(airframe: Airframe, controller: str, seconds: float) -> dict[str, fl
         t0 = clock()
         readings = plant.sensors()
         t1 = clock()
-        frame = build_frame(plant.state, readings, home, False)
+        sensor_v = sensor_values(readings, False)
+        state_v = state_values(plant.state, readings.time_usec, home)
+        gps_m = gps_message(readings.gps) if readings.gps is not None else None
         t2 = clock()
-        data = encode_hil_sensor(frame.sensor, seq, 1, 200) + encode_hil_state_quaternion(frame.state, seq, 1, 200)
-        if frame.gps is not None:
-            data += encode_hil_gps(frame.gps, seq, 1, 200)
-        msgs = decode(data)
+        data = (encode_hil_sensor_values(sensor_v, seq, 1, 200)
+                + encode_hil_state_quaternion_values(state_v, seq, 1, 200))
+        if gps_m is not None:
+            data += encode_hil_gps(gps_m, seq, 1, 200)
+        msgs = decode(data, stats)
         sensor, state_msg = msgs[0], msgs[1]
         assert isinstance(sensor, HilSensor) and isinstance(state_msg, HilStateQuaternion)
         gps = msgs[2] if len(msgs) > 2 and isinstance(msgs[2], HilGps) else None
+        frame = SimFrame(sensor, state_msg, gps)
         t3 = clock()
-        state = state_from_frame(type(frame)(sensor, state_msg, gps), home)
+        state = state_from_frame(frame, home)
         t4 = clock()
         sp = HELIX.sample(state.time_s)
         t5 = clock()
@@ -144,7 +153,7 @@ def profile(airframe: Airframe, controller: str, seconds: float) -> dict[str, fl
         saturation = out.saturation
         t7 = clock()
         reply = HilActuatorControls(frame.time_usec, out.commands + (0.0,) * 12, 129, 1)
-        back = decode(encode_hil_actuator_controls(reply, seq, 1, 1))[0]
+        back = decode(encode_hil_actuator_controls(reply, seq, 1, 1), stats)[0]
         assert isinstance(back, HilActuatorControls)
         t8 = clock()
         plant.step(back.controls[:4], True, FRAME_USEC)

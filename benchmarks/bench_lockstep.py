@@ -4,7 +4,7 @@ The server (:class:`sitl.lockstep.LockstepServer`, as ``python -m sitl --speed m
 process; the peer is a second process that answers every frame with a HIL_ACTUATOR_CONTROLS echoing the
 frame's time (encoded with the fast codec, fixed commands). Variants: both processes pinned to one CPU
 (``os.sched_setaffinity``; on this VM cross-core wake-ups cost ~25 us, see PERFORMANCE_ANCHORS.md) or left
-to the scheduler; with the real plant (2 RK4 substeps, sensors with noise, frame building) or a
+to the scheduler; with the real plant (hovering 10 m up: 2 RK4 substeps, sensors with noise, frame building) or a
 no-physics plant that only advances time (the link's own cost). Also prints the per-frame compute
 breakdown and the codec against pymavlink.
 
@@ -48,7 +48,10 @@ from sitl.lockstep import LockstepConfig, LockstepServer  # noqa: E402
 from sitl.plant import Plant, PlantConfig, PlantState  # noqa: E402
 from sitl.sensors import SensorReadings  # noqa: E402
 
-CONTROLS = (0.52, 0.52, 0.52, 0.52) + (0.0,) * 12
+AIRFRAME = load_airframe()
+CONTROLS = (AIRFRAME.hover_command,) * 4 + (0.0,) * 12
+"""What the echo peer answers: the hover command on every motor (the plant hovers, in the air, so every physics
+step runs the full RK4; a vehicle resting on the ground skips the integration)."""
 DONE = b"done"
 """The benchmark tells its peer to exit."""
 
@@ -136,8 +139,15 @@ class TimedPlant:
         self.inner.reset()
 
 
+def hover_plant(seed: int) -> Plant:
+    """The plant 10 m up at hover speed, sensor noise on (with CONTROLS it hovers: the full physics runs)."""
+    config = PlantConfig(initial_pos_ned_m=(0.0, 0.0, -10.0),
+                         initial_motor_speeds_rad_s=(AIRFRAME.hover_speed_rad_s,) * 4)
+    return Plant(AIRFRAME, config, np.random.default_rng(seed))
+
+
 def make_plant(physics: bool) -> Plant | NoPhysicsPlant:
-    plant = Plant(load_airframe(), PlantConfig(), np.random.default_rng(1))
+    plant = hover_plant(1)
     return plant if physics else NoPhysicsPlant(plant)
 
 
@@ -186,7 +196,7 @@ def _best_us(fn: Callable[[], object], n: int, repeat: int = 5) -> float:
 
 
 def per_frame_breakdown(n: int = 2000) -> dict[str, float]:
-    plant = Plant(load_airframe(), PlantConfig(), np.random.default_rng(2))
+    plant = hover_plant(2)
     reply = encode_hil_actuator_controls(HilActuatorControls(0, CONTROLS, 129, 1), 0, 1, 1)
 
     def frame() -> bytes:  # what LockstepServer._build_frame does, then the step
@@ -267,7 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             best = max(r for r, _, _ in runs)
             cpu_us = min(c for _, c, _ in runs)
             where = f"pinned to CPU {args.pin_cpu}" if pinned else "unpinned"
-            label = f"{'plant' if physics else 'no physics'}, {where}"
+            label = f"{'plant (hover)' if physics else 'no physics'}, {where}"
             print(f"{label:<34} {rate:10,.0f} {best:10,.0f} {1e6 / rate:9.1f} {cpu_us:9.1f} "
                   f"{sum(r for _, _, r in runs):8d}")
     print("\nper-frame compute in the server (in-process, us, best of 5)")

@@ -67,6 +67,9 @@ LoadCoefficientsFn = Callable[[MotorSpeeds, MotorSpeeds], LoadCoefficients]
 LoadsAtFn = Callable[[LoadCoefficients, float], RotorLoads]
 Derivative = Callable[[BodyState, RotorLoads, float, float, float], BodyState]
 Rk4Step = Callable[[BodyState, RotorLoads, RotorLoads, RotorLoads, Vec3, float], BodyState]
+Accelerations = tuple[float, float, float, float, float, float]
+"""(a_n, a_e, a_d, f_x, f_y, f_z): acceleration (NED, m/s^2) and specific force (FRD, m/s^2)."""
+AccelerationsFn = Callable[[BodyState, RotorLoads, float, float, float], Accelerations]
 
 
 def body_state(pos_ned_m: Vec3, vel_ned_m_s: Vec3, q_ned_frd: tuple[float, float, float, float],
@@ -202,12 +205,15 @@ class QuadDynamics:
       the start (``e = 1`` at the start; :meth:`motor_decays` gives the per-step factors);
     - ``derivative(state, loads, wn, we, wd) -> d(state)/dt`` with the wind (NED, m/s);
     - ``rk4_step(state, loads_t, loads_half, loads_end, wind_ned, dt_s) -> state``: one RK4 step with
-      the loads at its stage times t, t + h/2, t + h; the quaternion renormalised.
+      the loads at its stage times t, t + h/2, t + h; the quaternion renormalised;
+    - ``accelerations(state, loads, wn, we, wd) -> (a_n, a_e, a_d, f_x, f_y, f_z)``: the translational part
+      of ``derivative`` only (acceleration NED, specific force FRD), for the plant's outputs.
     """
 
     def __init__(self, params: DynamicsParams) -> None:
         self.params = params
-        self.load_coefficients, self.loads_at, self.derivative, self.rk4_step = _build(params)
+        (self.load_coefficients, self.loads_at, self.derivative, self.rk4_step,
+         self.accelerations) = _build(params)
         self._decays: dict[float, tuple[float, float]] = {}
 
     def rotor_loads(self, speeds_rad_s: MotorSpeeds, targets_rad_s: MotorSpeeds) -> RotorLoads:
@@ -234,7 +240,7 @@ class QuadDynamics:
         return rotate_frd_to_ned((state[6], state[7], state[8], state[9]), lb)
 
 
-def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative, Rk4Step]:
+def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative, Rk4Step, AccelerationsFn]:
     minv = 1.0 / p.mass_kg
     kf = p.thrust_coefficient_n_per_rad2_s2
     km = p.torque_coefficient_nm_per_rad2_s2
@@ -257,7 +263,8 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
     az0, az1, az2, az3 = kd * z0, kd * z1, kd * z2, kd * z3
     u0, u1, u2, u3 = jr * inv_tau * s0, jr * inv_tau * s1, jr * inv_tau * s2, jr * inv_tau * s3
     g = p.gravity_m_s2
-    bx, by, bz = (0.5 * p.air_density_kg_m3 * minv * c for c in p.drag_area_frd_m2)
+    # body drag per unit mass and axis, negated once here (-(b sp + k) a == (-b sp - k) a, bit for bit)
+    nbx, nby, nbz = (-0.5 * p.air_density_kg_m3 * minv * c for c in p.drag_area_frd_m2)
     (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = p.inertia_tensor_kg_m2
     (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = invert_3x3(p.inertia_tensor_kg_m2)
     full_inertia = any(v != 0.0 for v in (i01, i02, i10, i12, i20, i21))
@@ -314,9 +321,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         az = r02 * an + r12 * ae + r22 * ad
         # Forces per unit mass in FRD: body drag per axis, rotor drag in the rotor plane, thrust along -z.
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = -(bx * sp + kr) * ax
-        fy = -(by * sp + kr) * ay
-        fz = -bz * sp * az - thrust
+        fx = (nbx * sp - kr) * ax
+        fy = (nby * sp - kr) * ay
+        fz = nbz * sp * az - thrust
         # Torques: thrust r x F, rotor drag torque and spin-up (in the loads), r x (rotor drag force).
         mx = tx + dsz * ay
         my = ty - dsz * ax
@@ -349,13 +356,41 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             dp, dq, dr,
         )
 
+    def accelerations(s: BodyState, ld: RotorLoads, wn: float, we: float, wd: float) -> Accelerations:
+        # The translational half of derivative(), for the plant's state output once per frame: the
+        # acceleration (NED) and the specific force, which is the force per unit mass f in FRD itself
+        # (a - g = R f, so R^T (a - g) = f: no rotation back needed).
+        _, _, _, vn, ve, vd, qw, qx, qy, qz, _, _, _ = s
+        thrust, kr = ld[0], ld[5]
+        x2, y2, z2 = qx + qx, qy + qy, qz + qz
+        xx, yy, zz = qx * x2, qy * y2, qz * z2
+        xy, xz, yz = qx * y2, qx * z2, qy * z2
+        wxq, wyq, wzq = qw * x2, qw * y2, qw * z2
+        r00, r01, r02 = 1.0 - yy - zz, xy - wzq, xz + wyq
+        r10, r11, r12 = xy + wzq, 1.0 - xx - zz, yz - wxq
+        r20, r21, r22 = xz - wyq, yz + wxq, 1.0 - xx - yy
+        an, ae, ad = vn - wn, ve - we, vd - wd
+        ax = r00 * an + r10 * ae + r20 * ad
+        ay = r01 * an + r11 * ae + r21 * ad
+        az = r02 * an + r12 * ae + r22 * ad
+        sp = sqrt(ax * ax + ay * ay + az * az)
+        fx = (nbx * sp - kr) * ax
+        fy = (nby * sp - kr) * ay
+        fz = nbz * sp * az - thrust
+        return (r00 * fx + r01 * fy + r02 * fz, r10 * fx + r11 * fy + r12 * fz, r20 * fx + r21 * fy + r22 * fz + g,
+                fx, fy, fz)
+
     def rk4_step(s: BodyState, l0: RotorLoads, l1: RotorLoads, l2: RotorLoads, wind: Vec3, h: float) -> BodyState:
         # Classic RK4 over the body state. The four evaluations of :func:`derivative` are written out
         # inline (the same arithmetic, term for term; tests/unit/test_dynamics.py holds them equal to
         # RK4 over derivative()): calls and tuple packing would cost a third of the step.
-        # Positions do not enter the derivative, so the stages carry only v, q, w.
+        # Positions do not enter the derivative, so the stages carry only v, q, w. The stages carry twice
+        # dq/dt (q (x) w, without the 1/2; its w part negated) and fold the 1/2 into the step sizes h/4, h/2,
+        # h/12: multiplying by a power of two is exact, so this is bit for bit the textbook arithmetic with
+        # seven fewer operations per stage (like the pre-negated drag coefficients nbx, nby, nbz).
         wn, we, wd = wind
         hh = 0.5 * h
+        h4 = 0.25 * h
         pn, pe, pd, vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0 = s
         thrust0, tx0, ty0, tz0, hz0, kr0, dsx0, dsy0, dsz0 = l0
         thrust1, tx1, ty1, tz1, hz1, kr1, dsx1, dsy1, dsz1 = l1
@@ -373,9 +408,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = -(bx * sp + kr0) * ax
-        fy = -(by * sp + kr0) * ay
-        fz = -bz * sp * az - thrust0
+        fx = (nbx * sp - kr0) * ax
+        fy = (nby * sp - kr0) * ay
+        fz = nbz * sp * az - thrust0
         dvn0 = r00 * fx + r01 * fy + r02 * fz
         dve0 = r10 * fx + r11 * fy + r12 * fz
         dvd0 = r20 * fx + r21 * fy + r22 * fz + g
@@ -396,15 +431,14 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             dp0 = (mx + cyz * q0 * r0 - q0 * hz0) * j00
             dq0 = (my + czx * r0 * p0 + p0 * hz0) * j11
             dr0 = (mz + cxy * p0 * q0) * j22
-        hp, hq, hr = 0.5 * p0, 0.5 * q0, 0.5 * r0
-        dqw0 = -(qx0 * hp + qy0 * hq + qz0 * hr)
-        dqx0 = qw0 * hp + qy0 * hr - qz0 * hq
-        dqy0 = qw0 * hq - qx0 * hr + qz0 * hp
-        dqz0 = qw0 * hr + qx0 * hq - qy0 * hp
+        nqw0 = qx0 * p0 + qy0 * q0 + qz0 * r0
+        dqx0 = qw0 * p0 + qy0 * r0 - qz0 * q0
+        dqy0 = qw0 * q0 - qx0 * r0 + qz0 * p0
+        dqz0 = qw0 * r0 + qx0 * q0 - qy0 * p0
         vn1, ve1 = vn0 + hh * dvn0, ve0 + hh * dve0
-        vd1, qw1 = vd0 + hh * dvd0, qw0 + hh * dqw0
-        qx1, qy1 = qx0 + hh * dqx0, qy0 + hh * dqy0
-        qz1, p1 = qz0 + hh * dqz0, p0 + hh * dp0
+        vd1, qw1 = vd0 + hh * dvd0, qw0 - h4 * nqw0
+        qx1, qy1 = qx0 + h4 * dqx0, qy0 + h4 * dqy0
+        qz1, p1 = qz0 + h4 * dqz0, p0 + hh * dp0
         q1, r1 = q0 + hh * dq0, r0 + hh * dr0
         # stage 2: derivative at (t + h/2, from stage 1)
         x2, y2, z2 = qx1 + qx1, qy1 + qy1, qz1 + qz1
@@ -419,9 +453,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = -(bx * sp + kr1) * ax
-        fy = -(by * sp + kr1) * ay
-        fz = -bz * sp * az - thrust1
+        fx = (nbx * sp - kr1) * ax
+        fy = (nby * sp - kr1) * ay
+        fz = nbz * sp * az - thrust1
         dvn1 = r00 * fx + r01 * fy + r02 * fz
         dve1 = r10 * fx + r11 * fy + r12 * fz
         dvd1 = r20 * fx + r21 * fy + r22 * fz + g
@@ -442,15 +476,14 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             dp1 = (mx + cyz * q1 * r1 - q1 * hz1) * j00
             dq1 = (my + czx * r1 * p1 + p1 * hz1) * j11
             dr1 = (mz + cxy * p1 * q1) * j22
-        hp, hq, hr = 0.5 * p1, 0.5 * q1, 0.5 * r1
-        dqw1 = -(qx1 * hp + qy1 * hq + qz1 * hr)
-        dqx1 = qw1 * hp + qy1 * hr - qz1 * hq
-        dqy1 = qw1 * hq - qx1 * hr + qz1 * hp
-        dqz1 = qw1 * hr + qx1 * hq - qy1 * hp
+        nqw1 = qx1 * p1 + qy1 * q1 + qz1 * r1
+        dqx1 = qw1 * p1 + qy1 * r1 - qz1 * q1
+        dqy1 = qw1 * q1 - qx1 * r1 + qz1 * p1
+        dqz1 = qw1 * r1 + qx1 * q1 - qy1 * p1
         vn2, ve2 = vn0 + hh * dvn1, ve0 + hh * dve1
-        vd2, qw2 = vd0 + hh * dvd1, qw0 + hh * dqw1
-        qx2, qy2 = qx0 + hh * dqx1, qy0 + hh * dqy1
-        qz2, p2 = qz0 + hh * dqz1, p0 + hh * dp1
+        vd2, qw2 = vd0 + hh * dvd1, qw0 - h4 * nqw1
+        qx2, qy2 = qx0 + h4 * dqx1, qy0 + h4 * dqy1
+        qz2, p2 = qz0 + h4 * dqz1, p0 + hh * dp1
         q2, r2 = q0 + hh * dq1, r0 + hh * dr1
         # stage 3: derivative at (t + h/2, from stage 2)
         x2, y2, z2 = qx2 + qx2, qy2 + qy2, qz2 + qz2
@@ -465,9 +498,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = -(bx * sp + kr1) * ax
-        fy = -(by * sp + kr1) * ay
-        fz = -bz * sp * az - thrust1
+        fx = (nbx * sp - kr1) * ax
+        fy = (nby * sp - kr1) * ay
+        fz = nbz * sp * az - thrust1
         dvn2 = r00 * fx + r01 * fy + r02 * fz
         dve2 = r10 * fx + r11 * fy + r12 * fz
         dvd2 = r20 * fx + r21 * fy + r22 * fz + g
@@ -488,15 +521,14 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             dp2 = (mx + cyz * q2 * r2 - q2 * hz1) * j00
             dq2 = (my + czx * r2 * p2 + p2 * hz1) * j11
             dr2 = (mz + cxy * p2 * q2) * j22
-        hp, hq, hr = 0.5 * p2, 0.5 * q2, 0.5 * r2
-        dqw2 = -(qx2 * hp + qy2 * hq + qz2 * hr)
-        dqx2 = qw2 * hp + qy2 * hr - qz2 * hq
-        dqy2 = qw2 * hq - qx2 * hr + qz2 * hp
-        dqz2 = qw2 * hr + qx2 * hq - qy2 * hp
+        nqw2 = qx2 * p2 + qy2 * q2 + qz2 * r2
+        dqx2 = qw2 * p2 + qy2 * r2 - qz2 * q2
+        dqy2 = qw2 * q2 - qx2 * r2 + qz2 * p2
+        dqz2 = qw2 * r2 + qx2 * q2 - qy2 * p2
         vn3, ve3 = vn0 + h * dvn2, ve0 + h * dve2
-        vd3, qw3 = vd0 + h * dvd2, qw0 + h * dqw2
-        qx3, qy3 = qx0 + h * dqx2, qy0 + h * dqy2
-        qz3, p3 = qz0 + h * dqz2, p0 + h * dp2
+        vd3, qw3 = vd0 + h * dvd2, qw0 - hh * nqw2
+        qx3, qy3 = qx0 + hh * dqx2, qy0 + hh * dqy2
+        qz3, p3 = qz0 + hh * dqz2, p0 + h * dp2
         q3, r3 = q0 + h * dq2, r0 + h * dr2
         # stage 4: derivative at (t + h, from stage 3)
         x2, y2, z2 = qx3 + qx3, qy3 + qy3, qz3 + qz3
@@ -511,9 +543,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = -(bx * sp + kr2) * ax
-        fy = -(by * sp + kr2) * ay
-        fz = -bz * sp * az - thrust2
+        fx = (nbx * sp - kr2) * ax
+        fy = (nby * sp - kr2) * ay
+        fz = nbz * sp * az - thrust2
         dvn3 = r00 * fx + r01 * fy + r02 * fz
         dve3 = r10 * fx + r11 * fy + r12 * fz
         dvd3 = r20 * fx + r21 * fy + r22 * fz + g
@@ -534,17 +566,17 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             dp3 = (mx + cyz * q3 * r3 - q3 * hz2) * j00
             dq3 = (my + czx * r3 * p3 + p3 * hz2) * j11
             dr3 = (mz + cxy * p3 * q3) * j22
-        hp, hq, hr = 0.5 * p3, 0.5 * q3, 0.5 * r3
-        dqw3 = -(qx3 * hp + qy3 * hq + qz3 * hr)
-        dqx3 = qw3 * hp + qy3 * hr - qz3 * hq
-        dqy3 = qw3 * hq - qx3 * hr + qz3 * hp
-        dqz3 = qw3 * hr + qx3 * hq - qy3 * hp
+        nqw3 = qx3 * p3 + qy3 * q3 + qz3 * r3
+        dqx3 = qw3 * p3 + qy3 * r3 - qz3 * q3
+        dqy3 = qw3 * q3 - qx3 * r3 + qz3 * p3
+        dqz3 = qw3 * r3 + qx3 * q3 - qy3 * p3
 
         h6 = h / 6.0
-        qw = qw0 + h6 * (dqw0 + 2.0 * (dqw1 + dqw2) + dqw3)
-        qx = qx0 + h6 * (dqx0 + 2.0 * (dqx1 + dqx2) + dqx3)
-        qy = qy0 + h6 * (dqy0 + 2.0 * (dqy1 + dqy2) + dqy3)
-        qz = qz0 + h6 * (dqz0 + 2.0 * (dqz1 + dqz2) + dqz3)
+        h12 = h / 12.0
+        qw = qw0 - h12 * (nqw0 + 2.0 * (nqw1 + nqw2) + nqw3)
+        qx = qx0 + h12 * (dqx0 + 2.0 * (dqx1 + dqx2) + dqx3)
+        qy = qy0 + h12 * (dqy0 + 2.0 * (dqy1 + dqy2) + dqy3)
+        qz = qz0 + h12 * (dqz0 + 2.0 * (dqz1 + dqz2) + dqz3)
         n = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         return (
             pn + h6 * (vn0 + 2.0 * (vn1 + vn2) + vn3),
@@ -559,4 +591,4 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             r0 + h6 * (dr0 + 2.0 * (dr1 + dr2) + dr3),
         )
 
-    return load_coefficients, loads_at, derivative, rk4_step
+    return load_coefficients, loads_at, derivative, rk4_step, accelerations

@@ -26,7 +26,7 @@ import math
 import struct
 from typing import TYPE_CHECKING
 
-from autopilot.frames import GRAVITY_M_S2, GeoPoint, Quat, geodetic_from_ned
+from autopilot.frames import EARTH_RADIUS_M, GRAVITY_M_S2, GeoPoint, Quat
 from autopilot.hil import (
     FIELDS_ACCEL,
     FIELDS_BARO,
@@ -133,7 +133,11 @@ def _round_all(raw: tuple[float, ...]) -> tuple[int, ...]:
 def state_values(state: PlantState, time_usec: int, home: GeoPoint) -> StateValues:
     """HIL_STATE_QUATERNION field values (HilStateQuaternion's order = the wire order, the quaternion as one
     4-tuple); integers rounded and clamped, floats not yet float32."""
-    lat, lon, alt = geodetic_from_ned(home, state.pos_ned_m)
+    # geodetic_from_ned(home, state.pos_ned_m), inlined (the same arithmetic; this runs every frame)
+    north, east, down = state.pos_ned_m
+    lat = home.lat_deg + math.degrees(north / EARTH_RADIUS_M)
+    lon = home.lon_deg + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(home.lat_deg))))
+    alt = home.alt_m - down
     vn, ve, vd = state.vel_ned_m_s
     wn, we, wd = state.wind_ned_m_s
     sx, sy, sz = state.specific_force_frd_m_s2

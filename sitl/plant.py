@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot.frames import DEFAULT_HOME, GeoPoint, Quat, Vec3, rotate_ned_to_frd
+from autopilot.types import fast_init
 from autopilot.vehicle import Airframe
 from sitl.dynamics import (
     BodyState,
@@ -49,6 +50,7 @@ __all__ = [
 ]
 
 MotorSpeeds = tuple[float, float, float, float]
+_INF = math.inf
 
 
 def _finite(name: str, v: float) -> None:
@@ -113,6 +115,7 @@ class PlantConfig:
         return round(1e6 / self.physics_rate_hz)
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class PlantState:
     """The true state after the last step (NED world, FRD body, SI units)."""
@@ -150,6 +153,11 @@ class Plant:
                                     sensor_rng)
         self._period_usec = config.physics_period_usec
         self._dt_s = self._period_usec * 1e-6
+        # Constants of the per-frame path, looked up once.
+        self._decays = self.dynamics.motor_decays(self._dt_s)
+        self._w_max = airframe.motor_speed_max_rad_s
+        self._constant_wind = config.wind.is_constant
+        self._mean_wind = config.wind.mean_ned_m_s
         self.reset()
 
     # ---- time ----------------------------------------------------------------------------------
@@ -195,37 +203,41 @@ class Plant:
         if len(commands) != 4:
             raise ValueError(f"commands must have 4 elements (one per motor), got {len(commands)}: {commands!r}")
         c0, c1, c2, c3 = commands
-        if not (math.isfinite(c0) and math.isfinite(c1) and math.isfinite(c2) and math.isfinite(c3)):
+        # One comparison instead of four isfinite() calls: a NaN or an infinity makes the sum fail it (so
+        # would an overflowing sum of huge finite values, which the exact check below then lets through).
+        if not -_INF < c0 + c1 + c2 + c3 < _INF:
             for i, c in enumerate(commands):
                 _finite(f"commands[{i}]", c)
-        if isinstance(duration_usec, bool) or not isinstance(duration_usec, int):
+        if type(duration_usec) is not int and (isinstance(duration_usec, bool) or not isinstance(duration_usec, int)):
             raise ValueError(f"duration_usec must be an int, got {duration_usec!r}")
-        if duration_usec <= 0 or duration_usec % self._period_usec != 0:
+        period = self._period_usec
+        if duration_usec <= 0 or duration_usec % period != 0:
             raise ValueError(f"duration_usec must be a positive multiple of the physics period "
-                             f"{self._period_usec} us, got {duration_usec!r}")
-        af = self.airframe
+                             f"{period} us, got {duration_usec!r}")
+        w_max = self._w_max
         if armed:
-            targets: MotorSpeeds = (af.command_to_speed_rad_s(c0), af.command_to_speed_rad_s(c1),
-                                    af.command_to_speed_rad_s(c2), af.command_to_speed_rad_s(c3))
+            # Airframe.command_to_speed_rad_s, inlined: commands outside [0, 1] are clipped.
+            targets: MotorSpeeds = (0.0 if c0 <= 0.0 else w_max if c0 >= 1.0 else c0 * w_max,
+                                    0.0 if c1 <= 0.0 else w_max if c1 >= 1.0 else c1 * w_max,
+                                    0.0 if c2 <= 0.0 else w_max if c2 >= 1.0 else c2 * w_max,
+                                    0.0 if c3 <= 0.0 else w_max if c3 >= 1.0 else c3 * w_max)
         else:
             targets = (0.0, 0.0, 0.0, 0.0)
         dyn = self.dynamics
         loads_at = dyn.loads_at
-        derivative = dyn.derivative
         rk4_step = dyn.rk4_step
         dt = self._dt_s
-        decay_half, decay_full = dyn.motor_decays(dt)
+        decay_half, decay_full = self._decays
         # Motor speeds over the held command: w(t) = c + (w0 - c) e, e = exp(-t / tau) (exact).
         coefs = dyn.load_coefficients(self._w, targets)
         wind_model = self._wind
-        constant_wind = self.config.wind.is_constant
-        wind = self.config.wind.mean_ned_m_s
+        constant_wind = self._constant_wind
+        wind = self._mean_wind
         body = self._body
         landed = self._landed
         e = 1.0
         loads = loads_at(coefs, e)
         t0_usec = self._time_usec
-        period = self._period_usec
         for k in range(duration_usec // period):
             if not constant_wind:
                 wind = wind_model.update((t0_usec + k * period) * 1e-6, dt, -body[2], (body[3], body[4], body[5]))
@@ -234,7 +246,7 @@ class Plant:
             loads_end = loads_at(coefs, e)
             if landed:
                 # Lift off when the net vertical force at rest points up (thrust above weight).
-                if derivative(body, loads, wind[0], wind[1], wind[2])[5] < 0.0:
+                if dyn.accelerations(body, loads, wind[0], wind[1], wind[2])[2] < 0.0:
                     landed = False
                     body = rk4_step(body, loads, loads_half, loads_end, wind, dt)
             else:
@@ -243,10 +255,9 @@ class Plant:
                 body = settle_on_ground(body)
                 landed = True
             loads = loads_end
-        w_max = af.motor_speed_max_rad_s
         w0, w1, w2, w3 = motor_speeds_after(self._w, targets, e)  # in [0, w_max] but for rounding:
-        self._w = (min(w_max, max(0.0, w0)), min(w_max, max(0.0, w1)), min(w_max, max(0.0, w2)),
-                   min(w_max, max(0.0, w3)))
+        self._w = (0.0 if w0 < 0.0 else w_max if w0 > w_max else w0, 0.0 if w1 < 0.0 else w_max if w1 > w_max else w1,
+                   0.0 if w2 < 0.0 else w_max if w2 > w_max else w2, 0.0 if w3 < 0.0 else w_max if w3 > w_max else w3)
         self._loads = loads  # at the end of the step, for the state's acceleration
         self._targets = targets
         self._body = body
@@ -258,20 +269,21 @@ class Plant:
     # ---- outputs -----------------------------------------------------------------------------------
     @property
     def state(self) -> PlantState:
-        """The true state now (built once per step)."""
+        """The true state now (built once per step, on first use)."""
         if self._state is not None:
             return self._state
         b = self._body
         q = (b[6], b[7], b[8], b[9])
-        g = self.dynamics.params.gravity_m_s2
-        wind = self.config.wind.mean_ned_m_s if self.config.wind.is_constant else self._wind.wind_ned_m_s
+        wind = self._mean_wind if self._constant_wind else self._wind.wind_ned_m_s
         if self._landed:
             accel: Vec3 = (0.0, 0.0, 0.0)
+            specific_force = rotate_ned_to_frd(q, (0.0, 0.0, -self.dynamics.params.gravity_m_s2))
         else:
             if self._loads is None:
                 self._loads = self.dynamics.rotor_loads(self._w, self._targets)
-            d = self.dynamics.derivative(b, self._loads, wind[0], wind[1], wind[2])
-            accel = (d[3], d[4], d[5])
+            an, ae, ad, fx, fy, fz = self.dynamics.accelerations(b, self._loads, wind[0], wind[1], wind[2])
+            accel = (an, ae, ad)
+            specific_force = (fx, fy, fz)
         self._state = PlantState(
             pos_ned_m=(b[0], b[1], b[2]),
             vel_ned_m_s=(b[3], b[4], b[5]),
@@ -279,7 +291,7 @@ class Plant:
             rate_frd_rad_s=(b[10], b[11], b[12]),
             motor_speeds_rad_s=self._w,
             accel_ned_m_s2=accel,
-            specific_force_frd_m_s2=rotate_ned_to_frd(q, (accel[0], accel[1], accel[2] - g)),
+            specific_force_frd_m_s2=specific_force,
             landed=self._landed,
             wind_ned_m_s=wind,
         )

@@ -4,9 +4,10 @@
 simulator link (:mod:`autopilot.shell.sim_link`) do between them, in the same order, minus the sockets:
 
   1. ``readings = plant.sensors()`` (once per frame: it advances the noise state), ``state = plant.state``;
-  2. ``build_frame(state, readings, home, reset)`` (:mod:`sitl.hil_frames`) and, with ``codec=True``
-     (default), the datagram the server sends: HIL_SENSOR + HIL_STATE_QUATERNION (+ HIL_GPS when a fix is
-     due), encoded by :mod:`autopilot.hil_codec` and decoded again, as the autopilot receives it;
+  2. with ``codec=True`` (default), the datagram the server sends: HIL_SENSOR + HIL_STATE_QUATERNION
+     (+ HIL_GPS when a fix is due), encoded by :mod:`autopilot.hil_codec` from :mod:`sitl.hil_frames`' field
+     values exactly as the server encodes them, and decoded again, as the autopilot receives it; with
+     ``codec=False``, ``build_frame(state, readings, home, reset)`` (:mod:`sitl.hil_frames`: the same records);
   3. ``autopilot.step(frame)``; the reply's ``time_usec`` is forced to the frame's and ``flags`` gets the
      lockstep bit (as the sim link does), and with ``codec=True`` it is encoded and decoded again (the
      controls become float32 as on the wire);
@@ -29,6 +30,7 @@ Pure: no sockets, clocks or threads (the log file is the only I/O, and only when
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -50,19 +52,20 @@ from autopilot.hil import (
 )
 from autopilot.hil_codec import (
     DecodeStats,
+    HilMessage,
     decode,
     encode_hil_actuator_controls,
     encode_hil_gps,
-    encode_hil_sensor,
-    encode_hil_state_quaternion,
+    encode_hil_sensor_values,
+    encode_hil_state_quaternion_values,
 )
 from autopilot.mission.plan_file import load_plan
 from autopilot.param_table import make_param_store
 from autopilot.script import ScriptedStart, load_script
-from autopilot.types import TrajectoryPoint
+from autopilot.types import TrajectoryPoint, fast_init
 from autopilot.vehicle import Airframe
 from sitl.framelog import FrameLog
-from sitl.hil_frames import build_frame
+from sitl.hil_frames import build_frame, gps_message, sensor_values, state_values
 from sitl.plant import Plant, PlantConfig, PlantState
 from sitl.sensors import SensorReadings
 
@@ -100,6 +103,7 @@ def frame_period_usec(frame_rate_hz: float, physics_period_usec: int) -> int:
     return p
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class FrameRecord:
     """One stepped frame, handed to ``on_frame`` and ``stop`` after the autopilot answered it."""
@@ -206,28 +210,39 @@ class Runner:
         self._reset_flag = True
 
     # ---- one frame ------------------------------------------------------------------------------------
-    def _next_sim_seq(self) -> int:
-        s = self._sim_seq
-        self._sim_seq = (s + 1) & 0xFF
-        return s
+    def _frame_over_the_wire(self, state: PlantState, readings: SensorReadings, reset: bool) -> SimFrame:
+        """The frame as the autopilot decodes it from the server's datagram.
 
-    def _over_the_wire(self, frame: SimFrame) -> SimFrame:
-        data = (encode_hil_sensor(frame.sensor, self._next_sim_seq(), SIM_SYSID, SIM_COMPID)
-                + encode_hil_state_quaternion(frame.state, self._next_sim_seq(), SIM_SYSID, SIM_COMPID))
-        if frame.gps is not None:
-            data += encode_hil_gps(frame.gps, self._next_sim_seq(), SIM_SYSID, SIM_COMPID)
-        sensor = state = gps = None
-        for rec in decode(data, self.decode_stats):
-            cls = type(rec)
-            if cls is HilSensor:
-                sensor = rec
-            elif cls is HilStateQuaternion:
-                state = rec
-            elif cls is HilGps:
-                gps = rec
-        if not isinstance(sensor, HilSensor) or not isinstance(state, HilStateQuaternion):
-            raise RunnerError(f"the frame at t={frame.time_usec} us did not survive the codec round trip")
-        return SimFrame(sensor, state, gps if isinstance(gps, HilGps) else None)
+        Encoded straight from :mod:`sitl.hil_frames`' field values, as :mod:`sitl.lockstep` does (the bytes
+        :func:`~sitl.hil_frames.build_frame`'s records encode to, without building those records first)."""
+        seq = self._sim_seq
+        t = readings.time_usec
+        data = (encode_hil_sensor_values(sensor_values(readings, reset), seq, SIM_SYSID, SIM_COMPID)
+                + encode_hil_state_quaternion_values(state_values(state, t, self.home), (seq + 1) & 0xFF, SIM_SYSID,
+                                                     SIM_COMPID))
+        if readings.gps is not None:
+            data += encode_hil_gps(gps_message(readings.gps), (seq + 2) & 0xFF, SIM_SYSID, SIM_COMPID)
+            self._sim_seq = (seq + 3) & 0xFF
+        else:
+            self._sim_seq = (seq + 2) & 0xFF
+        msgs = decode(data, self.decode_stats)
+        sensor: HilMessage | None = None
+        state_msg: HilMessage | None = None
+        gps: HilMessage | None = None
+        if len(msgs) == 2:  # the usual frame: [HIL_SENSOR, HIL_STATE_QUATERNION]
+            sensor, state_msg = msgs
+        else:
+            for rec in msgs:
+                cls = type(rec)
+                if cls is HilSensor:
+                    sensor = rec
+                elif cls is HilStateQuaternion:
+                    state_msg = rec
+                elif cls is HilGps:
+                    gps = rec
+        if not isinstance(sensor, HilSensor) or not isinstance(state_msg, HilStateQuaternion):
+            raise RunnerError(f"the frame at t={t} us did not survive the codec round trip")
+        return SimFrame(sensor, state_msg, gps if isinstance(gps, HilGps) else None)
 
     def _reply_over_the_wire(self, reply: HilActuatorControls) -> HilActuatorControls:
         seq = self._ap_seq
@@ -264,9 +279,10 @@ class Runner:
             readings = plant.sensors()
             state = plant.state
             reset = self._reset_flag
-            frame = build_frame(state, readings, home, reset)
             if codec:
-                frame = self._over_the_wire(frame)
+                frame = self._frame_over_the_wire(state, readings, reset)
+            else:
+                frame = build_frame(state, readings, home, reset)
             t = frame.time_usec
             reply = step(frame)
             if reply.time_usec != t or not reply.flags & FLAG_LOCKSTEP:
@@ -304,22 +320,28 @@ class Runner:
     def _result(self, times_usec: list[int], states: list[PlantState], cmds: list[tuple[float, ...]], armed: list[bool],
                 setpoints: list[TrajectoryPoint | None], frames: int, stopped: bool) -> RunResult:
         n = len(states)
+        chain = itertools.chain.from_iterable
+        # One flat row of floats per frame, read by np.fromiter in one pass and cut into columns: three times
+        # faster than np.asarray over lists of tuples, which inspects every tuple (a few us per frame).
+        table = np.fromiter(chain((*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rate_frd_rad_s,
+                                   *s.motor_speeds_rad_s, *s.wind_ned_m_s, s.landed) for s in states),
+                            dtype=float, count=21 * n).reshape(n, 21)
+        nan6 = (math.nan,) * 6
+        sp_table = np.fromiter(chain(nan6 if sp is None else (*sp.pos_ned_m, *sp.vel_ned_m_s) for sp in setpoints),
+                               dtype=float, count=6 * n).reshape(n, 6)
 
-        def arr(rows: list[tuple[float, ...]], width: int) -> np.ndarray:
-            return np.asarray(rows, dtype=float).reshape(n, width)
+        def cols(t: np.ndarray, a: int, b: int) -> np.ndarray:
+            return np.ascontiguousarray(t[:, a:b])
 
-        nan3 = (math.nan, math.nan, math.nan)
         plant = self.plant
         return RunResult(
             time_s=np.asarray(times_usec, dtype=float).reshape(n) * 1e-6,
-            pos_ned_m=arr([s.pos_ned_m for s in states], 3), vel_ned_m_s=arr([s.vel_ned_m_s for s in states], 3),
-            q_ned_frd=arr([s.q_ned_frd for s in states], 4), rate_frd_rad_s=arr([s.rate_frd_rad_s for s in states], 3),
-            motor_speeds_rad_s=arr([s.motor_speeds_rad_s for s in states], 4),
-            wind_ned_m_s=arr([s.wind_ned_m_s for s in states], 3),
-            landed=np.asarray([s.landed for s in states], dtype=bool).reshape(n), commands=arr(cmds, 4),
+            pos_ned_m=cols(table, 0, 3), vel_ned_m_s=cols(table, 3, 6), q_ned_frd=cols(table, 6, 10),
+            rate_frd_rad_s=cols(table, 10, 13), motor_speeds_rad_s=cols(table, 13, 17),
+            wind_ned_m_s=cols(table, 17, 20), landed=table[:, 20] != 0.0,
+            commands=np.fromiter(chain(cmds), dtype=float, count=4 * n).reshape(n, 4),
             armed=np.asarray(armed, dtype=bool).reshape(n),
-            setpoint_pos_ned_m=arr([nan3 if sp is None else sp.pos_ned_m for sp in setpoints], 3),
-            setpoint_vel_ned_m_s=arr([nan3 if sp is None else sp.vel_ned_m_s for sp in setpoints], 3),
+            setpoint_pos_ned_m=cols(sp_table, 0, 3), setpoint_vel_ned_m_s=cols(sp_table, 3, 6),
             has_setpoint=np.asarray([sp is not None for sp in setpoints], dtype=bool).reshape(n),
             final_state=plant.state, final_time_usec=plant.time_usec, frames=frames, stopped=stopped,
             decode_stats=self.decode_stats,
@@ -333,6 +355,11 @@ class ScriptedCore:
     def __init__(self, core: AutopilotCore, hook: ScriptedStart | None) -> None:
         self.core = core
         self.hook = hook
+        # The setpoint per frame: from a cheap accessor when the core has one, else from its full status()
+        # snapshot (which builds a VehicleStatus: about a tenth of the core's per-frame cost).
+        accessor = getattr(core, "current_setpoint", None)
+        self._setpoint_of: Callable[[], TrajectoryPoint | None] = (
+            accessor if callable(accessor) else lambda: core.status().setpoint)
 
     def step(self, frame: SimFrame) -> HilActuatorControls:
         if self.hook is not None:
@@ -340,7 +367,7 @@ class ScriptedCore:
         return self.core.step(frame)
 
     def current_setpoint(self) -> TrajectoryPoint | None:
-        return self.core.status().setpoint
+        return self._setpoint_of()
 
 
 def run_in_process(airframe: Airframe, plant_config: PlantConfig, seed: int, controller: str, duration_s: float,

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.frames import GeoPoint, Quat, Vec3, geodetic_from_ned, rotate_ned_to_frd
+from autopilot.frames import GeoPoint, Quat, Vec3, geodetic_from_ned
+from autopilot.types import fast_init
 from autopilot.vehicle import SensorSpec
 
 ISA_SEA_LEVEL_PRESSURE_HPA = 1013.25
@@ -37,6 +38,7 @@ ISA_LAPSE_RATE_K_M = 0.0065
 ISA_EXPONENT = 5.255877
 """g M / (R L) for the ISA troposphere."""
 KELVIN_OFFSET = 273.15
+_INV_ISA_EXPONENT = 1.0 / ISA_EXPONENT
 _NORMAL_BATCH = 16 * 64
 
 
@@ -52,10 +54,11 @@ def isa_temperature_k(alt_amsl_m: float) -> float:
 
 def isa_altitude_m(pressure_hpa: float) -> float:
     """ISA altitude AMSL (m) of a static pressure (hPa); inverse of :func:`isa_pressure_hpa`."""
-    ratio = (pressure_hpa / ISA_SEA_LEVEL_PRESSURE_HPA) ** (1.0 / ISA_EXPONENT)
+    ratio = (pressure_hpa / ISA_SEA_LEVEL_PRESSURE_HPA) ** _INV_ISA_EXPONENT
     return (ISA_SEA_LEVEL_TEMPERATURE_K / ISA_LAPSE_RATE_K_M) * (1.0 - ratio)
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class GpsReading:
     """One GPS fix. ``time_usec`` is when the fix was measured (the delivery time minus the latency)."""
@@ -74,6 +77,7 @@ class GpsReading:
     """Vertical position standard deviation (m) of the noise model; 0 without noise."""
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class SensorReadings:
     """All sensor values of one frame (SI units; body quantities in FRD)."""
@@ -121,13 +125,18 @@ class SensorModel:
 
     def _normals(self, count: int) -> list[float]:
         """The next ``count`` standard normals of the Generator (drawn in batches: cheaper per frame, and
-        the same sequence of calls gives the same numbers)."""
+        the same sequence of calls gives the same numbers, whatever the batch size)."""
         i = self._ni
         if i + count > len(self._batch):
-            self._batch = self._batch[i:] + self._rng.standard_normal(_NORMAL_BATCH).tolist()
+            self._refill()
             i = 0
         self._ni = i + count
         return self._batch[i:i + count]
+
+    def _refill(self) -> None:
+        """Keep the unused normals, append a new batch, restart the index at 0."""
+        self._batch = self._batch[self._ni:] + self._rng.standard_normal(_NORMAL_BATCH).tolist()
+        self._ni = 0
 
     @property
     def accel_bias_frd_m_s2(self) -> Vec3:
@@ -146,38 +155,60 @@ class SensorModel:
         """
         if not (interval_s > 0.0 and math.isfinite(interval_s)):
             raise ValueError(f"interval_s must be finite and > 0, got {interval_s!r}")
-        spec = self.spec
-        mag = rotate_ned_to_frd(q_ned_frd, self.mag_field_ned_gauss)
-        alt_amsl_m = self.home.alt_m - pos_ned_m[2]
-        pressure = isa_pressure_hpa(alt_amsl_m)
+        # The field in the body: rotate_ned_to_frd(q, field) inlined (the conjugate's vector part, -q_vec).
+        w, x, y, z = q_ned_frd
+        x, y, z = -x, -y, -z
+        vx, vy, vz = self.mag_field_ned_gauss
+        tx = 2.0 * (y * vz - z * vy)
+        ty = 2.0 * (z * vx - x * vz)
+        tz = 2.0 * (x * vy - y * vx)
+        mx = vx + w * tx + (y * tz - z * ty)
+        my = vy + w * ty + (z * tx - x * tz)
+        mz = vz + w * tz + (x * ty - y * tx)
+        # ISA (isa_temperature_k, isa_pressure_hpa, inlined: the same arithmetic)
+        temperature_k = ISA_SEA_LEVEL_TEMPERATURE_K - ISA_LAPSE_RATE_K_M * (self.home.alt_m - pos_ned_m[2])
+        pressure = ISA_SEA_LEVEL_PRESSURE_HPA * (temperature_k / ISA_SEA_LEVEL_TEMPERATURE_K) ** ISA_EXPONENT
         fx, fy, fz = specific_force_frd_m_s2
         gx, gy, gz = rate_frd_rad_s
-        mx, my, mz = mag
         if self.noise:
-            n = self._normals(16)
-            rw_a = spec.accel_bias_random_walk_m_s3_sqrt_hz * math.sqrt(interval_s)
-            rw_g = spec.gyro_bias_random_walk_rad_s2_sqrt_hz * math.sqrt(interval_s)
-            ba = self._accel_bias
-            bg = self._gyro_bias
-            ba = (ba[0] + rw_a * n[0], ba[1] + rw_a * n[1], ba[2] + rw_a * n[2])
-            bg = (bg[0] + rw_g * n[3], bg[1] + rw_g * n[4], bg[2] + rw_g * n[5])
-            self._accel_bias, self._gyro_bias = ba, bg
-            sa = spec.accel_noise_density_m_s2_sqrt_hz / math.sqrt(interval_s)
-            sg = spec.gyro_noise_density_rad_s_sqrt_hz / math.sqrt(interval_s)
-            fx, fy, fz = fx + ba[0] + sa * n[6], fy + ba[1] + sa * n[7], fz + ba[2] + sa * n[8]
-            gx, gy, gz = gx + bg[0] + sg * n[9], gy + bg[1] + sg * n[10], gz + bg[2] + sg * n[11]
+            spec = self.spec
+            # the next 16 standard normals of the batch (see _normals), unpacked
+            i = self._ni
+            if i + 16 > len(self._batch):
+                self._refill()
+                i = 0
+            self._ni = i + 16
+            (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15) = self._batch[i:i + 16]
+            root_dt = math.sqrt(interval_s)
+            rw_a = spec.accel_bias_random_walk_m_s3_sqrt_hz * root_dt
+            rw_g = spec.gyro_bias_random_walk_rad_s2_sqrt_hz * root_dt
+            ba0, ba1, ba2 = self._accel_bias
+            bg0, bg1, bg2 = self._gyro_bias
+            ba0, ba1, ba2 = ba0 + rw_a * n0, ba1 + rw_a * n1, ba2 + rw_a * n2
+            bg0, bg1, bg2 = bg0 + rw_g * n3, bg1 + rw_g * n4, bg2 + rw_g * n5
+            self._accel_bias = (ba0, ba1, ba2)
+            self._gyro_bias = (bg0, bg1, bg2)
+            sa = spec.accel_noise_density_m_s2_sqrt_hz / root_dt
+            sg = spec.gyro_noise_density_rad_s_sqrt_hz / root_dt
+            fx, fy, fz = fx + ba0 + sa * n6, fy + ba1 + sa * n7, fz + ba2 + sa * n8
+            gx, gy, gz = gx + bg0 + sg * n9, gy + bg1 + sg * n10, gz + bg2 + sg * n11
             sm = spec.mag_noise_gauss
-            mx, my, mz = mx + sm * n[12], my + sm * n[13], mz + sm * n[14]
-            pressure += spec.baro_noise_hpa * n[15]
+            mx, my, mz = mx + sm * n12, my + sm * n13, mz + sm * n14
+            pressure += spec.baro_noise_hpa * n15
+        # GPS: only look at the receiver when a sample is due or a delayed fix may be
+        queue = self._gps_queue
+        gps = (self._gps(time_usec, pos_ned_m, vel_ned_m_s)
+               if time_usec >= self._next_gps_usec or (queue and queue[0][0] <= time_usec) else None)
         return SensorReadings(
-            time_usec=time_usec,
-            accel_frd_m_s2=(fx, fy, fz),
-            gyro_frd_rad_s=(gx, gy, gz),
-            mag_frd_gauss=(mx, my, mz),
-            pressure_hpa=pressure,
-            pressure_alt_m=isa_altitude_m(pressure),
-            temperature_c=isa_temperature_k(alt_amsl_m) - KELVIN_OFFSET,
-            gps=self._gps(time_usec, pos_ned_m, vel_ned_m_s),
+            time_usec,
+            (fx, fy, fz),
+            (gx, gy, gz),
+            (mx, my, mz),
+            pressure,
+            (ISA_SEA_LEVEL_TEMPERATURE_K / ISA_LAPSE_RATE_K_M)
+            * (1.0 - (pressure / ISA_SEA_LEVEL_PRESSURE_HPA) ** _INV_ISA_EXPONENT),  # isa_altitude_m, inlined
+            temperature_k - KELVIN_OFFSET,
+            gps,
         )
 
     def _gps(self, time_usec: int, pos_ned_m: Vec3, vel_ned_m_s: Vec3) -> GpsReading | None:

@@ -161,15 +161,6 @@ class WindModel:
         """The turbulence part of the last :meth:`update` (NED, m/s)."""
         return self._turb_ned
 
-    def _normal3(self) -> tuple[float, float, float]:
-        i = self._ni
-        if i + 3 > len(self._normals):
-            self._normals = self._rng.standard_normal(_NORMAL_BATCH).tolist()
-            i = 0
-        n = self._normals
-        self._ni = i + 3
-        return (n[i], n[i + 1], n[i + 2])
-
     def update(self, t_s: float, dt_s: float, height_m: float, vel_ned_m_s: Vec3) -> Vec3:
         """Advance the turbulence by ``dt_s`` and return the wind (NED, m/s) to hold over [t, t + dt].
 
@@ -184,18 +175,33 @@ class WindModel:
             speed = max(MIN_CONVECTION_SPEED_M_S, math.sqrt(rn * rn + re * re + rd * rd))
             t_u = l_u / speed
             t_w = l_w / speed
-            nu, nv, nw = self._normal3()
+            # the next three standard normals of the batch (this runs at the physics rate: no helper calls)
+            i = self._ni
+            if i + 3 > len(self._normals):
+                self._normals = self._rng.standard_normal(_NORMAL_BATCH).tolist()
+                i = 0
+            nu, nv, nw = self._normals[i:i + 3]
+            self._ni = i + 3
             k = 1.0 / math.sqrt(dt_s)
             # u: first order, exact ZOH propagation of z' = (eta - z) / T for the held eta.
             a = math.exp(-dt_s / t_u)
-            self._zu = nu * k + (self._zu - nu * k) * a
-            # v (same T as u) and w: two identical first-order lags in cascade, exact ZOH.
-            self._z1v, self._z2v = self._cascade(self._z1v, self._z2v, nv * k, a, dt_s / t_u)
+            zu = nu * k + (self._zu - nu * k) * a
+            self._zu = zu
+            # v (same T as u) and w: two identical first-order lags in cascade, exact ZOH. The exact step of
+            # z1' = (u - z1)/T, z2' = (z1 - z2)/T over dt for constant u, with a = e^-x, x = dt/T, d1 = z1 - u:
+            # z1 <- u + d1 a, z2 <- u + (z2 - u) a + d1 x a.
+            u, x = nv * k, dt_s / t_u
+            d1 = self._z1v - u
+            z1v, z2v = u + d1 * a, u + (self._z2v - u) * a + d1 * x * a
+            self._z1v, self._z2v = z1v, z2v
             aw = math.exp(-dt_s / t_w)
-            self._z1w, self._z2w = self._cascade(self._z1w, self._z2w, nw * k, aw, dt_s / t_w)
-            tu = s_u * math.sqrt(2.0 * t_u) * self._zu
-            tv = s_u * math.sqrt(t_u) * (_SQRT3 * self._z1v + (1.0 - _SQRT3) * self._z2v)
-            tw = s_w * math.sqrt(t_w) * (_SQRT3 * self._z1w + (1.0 - _SQRT3) * self._z2w)
+            u, x = nw * k, dt_s / t_w
+            d1 = self._z1w - u
+            z1w, z2w = u + d1 * aw, u + (self._z2w - u) * aw + d1 * x * aw
+            self._z1w, self._z2w = z1w, z2w
+            tu = s_u * math.sqrt(2.0 * t_u) * zu
+            tv = s_u * math.sqrt(t_u) * (_SQRT3 * z1v + (1.0 - _SQRT3) * z2v)
+            tw = s_w * math.sqrt(t_w) * (_SQRT3 * z1w + (1.0 - _SQRT3) * z2w)
             c, s = self._cos_dir, self._sin_dir
             self._turb_ned = (c * tu - s * tv, s * tu + c * tv, tw)
             wn += self._turb_ned[0]
@@ -208,9 +214,3 @@ class WindModel:
             wd += gd
         self._wind = (wn, we, wd)
         return self._wind
-
-    @staticmethod
-    def _cascade(z1: float, z2: float, u: float, a: float, x: float) -> tuple[float, float]:
-        """Exact step of z1' = (u - z1)/T, z2' = (z1 - z2)/T over dt for constant u; a = e^-x, x = dt/T."""
-        d1 = z1 - u
-        return (u + d1 * a, u + (z2 - u) * a + d1 * x * a)

@@ -182,34 +182,40 @@ def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGain
     vn, ve, vd = state.vel_ned_m_s
     qw, qx, qy, qz = state.q_ned_frd
     p, q, r = state.rate_frd_rad_s
+    # The setpoint and gains unpacked once (local variables: the 500 Hz path).
+    pdn, pde, pdd = sp.pos_ned_m
+    vdn, vde, vdd = sp.vel_ned_m_s
+    adn, ade, add = sp.acc_ned_m_s2
+    yaw_des, yaw_rate_des, yaw_acc_des = sp.yaw_rad, sp.yaw_rate_rad_s, sp.yaw_acc_rad_s2
+    kp_xy, kd_xy, kp_rp, kd_rp = gains.kp_xy, gains.kd_xy, gains.kp_rp, gains.kd_rp
+    sin, cos, atan2 = math.sin, math.cos, math.atan2
     # ZYX Euler angles (frames.euler_from_quat, inlined for the 500 Hz loop)
-    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    phi = atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     s_th = 2.0 * (qw * qy - qz * qx)
     theta = math.copysign(math.pi / 2.0, s_th) if abs(s_th) >= 1.0 else math.asin(s_th)
-    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    sth, cth = math.sin(theta), math.cos(theta)
+    psi = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    sphi, cphi = sin(phi), cos(phi)
+    sth, cth = sin(theta), cos(theta)
     cth_safe = cth if abs(cth) > 1e-6 else math.copysign(1e-6, cth)
     tth = sth / cth_safe
     # Euler rates from body rates (frames.euler_rates_from_body_rates)
     phi_d = p + (q * sphi + r * cphi) * tth
     theta_d = q * cphi - r * sphi
     psi_d = (q * sphi + r * cphi) / cth_safe
-    vdn, vde = sp.vel_ned_m_s[0], sp.vel_ned_m_s[1]
     dn, de, dd = dist_ned_n[0] - drag_n_s_m * vdn, dist_ned_n[1] - drag_n_s_m * vde, dist_ned_n[2]
 
     # ---- the paper's z is up: altitude h = -down, converted here, once -------------------------------
     h, h_d = -pd, -vd
-    h_des, h_d_des, h_dd_des = -sp.pos_ned_m[2], -sp.vel_ned_m_s[2], -sp.acc_ned_m_s2[2]
+    h_des, h_d_des, h_dd_des = -pdd, -vdd, -add
     e_h, e_hd = h - h_des, h_d - h_d_des
     v_h = h_dd_des - gains.kp_z * e_h - gains.kd_z * e_hd                        # eq. 11, row z
     w_up = g + v_h + dd / m                       # upward specific force the thrust must give (+ disturbance)
     w_up = max(w_up, _MIN_UP_ACCEL_M_S2)
 
     # ---- horizontal PD, eqs. 14-15, in NED ---------------------------------------------------------
-    a_n = sp.acc_ned_m_s2[0] - gains.kp_xy * (pn - sp.pos_ned_m[0]) - gains.kd_xy * (vn - sp.vel_ned_m_s[0]) - dn / m
-    a_e = sp.acc_ned_m_s2[1] - gains.kp_xy * (pe - sp.pos_ned_m[1]) - gains.kd_xy * (ve - sp.vel_ned_m_s[1]) - de / m
-    cpsi, spsi = math.cos(psi), math.sin(psi)
+    a_n = adn - kp_xy * (pn - pdn) - kd_xy * (vn - vdn) - dn / m
+    a_e = ade - kp_xy * (pe - pde) - kd_xy * (ve - vde) - de / m
+    cpsi, spsi = cos(psi), sin(psi)
     a_f = cpsi * a_n + spsi * a_e
     a_r = -spsi * a_n + cpsi * a_e
     a_h = math.sqrt(a_f * a_f + a_r * a_r)
@@ -218,26 +224,26 @@ def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGain
         a_f *= a_h_max / a_h
         a_r *= a_h_max / a_h
     # desired roll/pitch, eqs. 12-13 in NED/FRD (exact inversion of the thrust direction)
-    theta_des = math.atan2(-a_f, w_up)
-    phi_des = math.atan2(a_r, math.sqrt(a_f * a_f + w_up * w_up))
+    theta_des = atan2(-a_f, w_up)
+    phi_des = atan2(a_r, math.sqrt(a_f * a_f + w_up * w_up))
     # feed-forward derivatives of the tilt from the trajectory's jerk and snap (and the disturbance)
-    ff_acc = (sp.acc_ned_m_s2[0] - dn / m, sp.acc_ned_m_s2[1] - de / m, sp.acc_ned_m_s2[2] - dd / m)
+    ff_acc = (adn - dn / m, ade - de / m, add - dd / m)
     jerk, snap = sp.jerk_ned_m_s3, sp.snap_ned_m_s4
     if drag_n_s_m:
         kdm = drag_n_s_m / m
-        jerk = (jerk[0] + kdm * sp.acc_ned_m_s2[0], jerk[1] + kdm * sp.acc_ned_m_s2[1], jerk[2])
+        jerk = (jerk[0] + kdm * adn, jerk[1] + kdm * ade, jerk[2])
         snap = (snap[0] + kdm * sp.jerk_ned_m_s3[0], snap[1] + kdm * sp.jerk_ned_m_s3[1], snap[2])
     _, phi_d_des, phi_dd_des, _, theta_d_des, theta_dd_des = tilt_feedforward(
-        ff_acc, jerk, snap, psi, sp.yaw_rate_rad_s, sp.yaw_acc_rad_s2)
+        ff_acc, jerk, snap, psi, yaw_rate_des, yaw_acc_des)
 
     # ---- attitude PD, eq. 11 rows phi, theta, psi ------------------------------------------------------
     e_phi, e_phid = phi - phi_des, phi_d - phi_d_des
     e_th, e_thd = theta - theta_des, theta_d - theta_d_des
-    e_psi = (psi - sp.yaw_rad + math.pi) % (2.0 * math.pi) - math.pi
-    e_psid = psi_d - sp.yaw_rate_rad_s
-    v_phi = phi_dd_des - gains.kp_rp * e_phi - gains.kd_rp * e_phid
-    v_th = theta_dd_des - gains.kp_rp * e_th - gains.kd_rp * e_thd
-    v_psi = sp.yaw_acc_rad_s2 - gains.kp_yaw * e_psi - gains.kd_yaw * e_psid
+    e_psi = (psi - yaw_des + math.pi) % (2.0 * math.pi) - math.pi
+    e_psid = psi_d - yaw_rate_des
+    v_phi = phi_dd_des - kp_rp * e_phi - kd_rp * e_phid
+    v_th = theta_dd_des - kp_rp * e_th - kd_rp * e_thd
+    v_psi = yaw_acc_des - gains.kp_yaw * e_psi - gains.kd_yaw * e_psid
 
     # ---- u = M(q) v + g(q), eq. 9 ----------------------------------------------------------------------
     cc = max(cphi * cth, _MIN_COS_TILT)
@@ -252,10 +258,10 @@ def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGain
     tx = ixx * wdx + (izz - iyy) * q * r - mr * g * sphi
     ty = iyy * wdy + (ixx - izz) * r * p - mr * g * sth
     tz = izz * wdz + (iyy - ixx) * p * q
-    return LawTerms(q=(h, phi, theta, psi), q_des=(h_des, phi_des, theta_des, sp.yaw_rad),
-                    error=(e_h, e_phi, e_th, e_psi, e_hd, e_phid, e_thd, e_psid),
-                    euler_rates=(phi_d, theta_d, psi_d), thrust_n=thrust, torque_frd_nm=(tx, ty, tz),
-                    accel_cmd=(w_up - g - dd / m, wdx, wdy, wdz))
+    return LawTerms((h, phi, theta, psi), (h_des, phi_des, theta_des, yaw_des),
+                    (e_h, e_phi, e_th, e_psi, e_hd, e_phid, e_thd, e_psid),
+                    (phi_d, theta_d, psi_d), thrust, (tx, ty, tz),
+                    (w_up - g - dd / m, wdx, wdy, wdz))
 
 
 class FeedbackLinearizationController:
@@ -303,8 +309,9 @@ class FeedbackLinearizationController:
     def update(self, state: VehicleState, setpoint: TrajectoryPoint, dt_s: float,
                saturation: Saturation = NO_SATURATION) -> Wrench:
         check_dt(dt_s)
-        self._sync()
+        if self._params.version != self._version:
+            self._sync()
         terms = inverse_dynamics_law(state, setpoint, self._gains, self._alpha, self._dist,
                                      self._model.linear_drag_n_s_m)
         self.last_terms = terms
-        return Wrench(thrust_n=terms.thrust_n, torque_frd_nm=terms.torque_frd_nm)
+        return Wrench(terms.thrust_n, terms.torque_frd_nm)

@@ -62,7 +62,7 @@ from typing import Protocol, runtime_checkable
 from autopilot.control.base import ControllerError, NominalModel, check_dt
 from autopilot.frames import GRAVITY_M_S2, Vec3
 from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import VehicleState, Wrench
+from autopilot.types import VehicleState, Wrench, fast_init
 from autopilot.vehicle import Airframe
 
 AIR_DENSITY_KG_M3 = 1.225
@@ -85,6 +85,7 @@ WIND_ESTIMATOR_NAMES: tuple[str, ...] = ("paper", "drag")
 _ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class WindEstimate:
     """Estimated wind (air velocity, NED, m/s), the aerodynamic force on the vehicle (NED, N), validity."""
