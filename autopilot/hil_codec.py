@@ -34,7 +34,7 @@ from typing import Any, Union
 from fastcrc import crc16
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion
+from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame
 
 HilMessage = Union[HilSensor, HilStateQuaternion, HilGps, HilActuatorControls]
 
@@ -363,3 +363,30 @@ def decode(datagram: bytes | bytearray | memoryview, stats: DecodeStats | None =
     if stats is not None:
         stats.frames += len(out)
     return out
+
+
+def decode_frame(datagram: bytes | bytearray | memoryview, stats: DecodeStats | None = None) -> SimFrame | None:
+    """The lockstep frame in one simulator datagram (HIL_SENSOR + HIL_STATE_QUATERNION, HIL_GPS at the GPS
+    rate), or None when the datagram lacks either of the first two. Skipped frames are counted in ``stats``.
+
+    The one place that turns the sim's datagram into a :class:`~autopilot.hil.SimFrame`: the autopilot's
+    sim link and the in-process runner both use it, so both see the same frames.
+    """
+    msgs = decode(datagram, stats)
+    sensor: HilMessage | None = None
+    state: HilMessage | None = None
+    gps: HilMessage | None = None
+    if len(msgs) == 2:  # the usual frame: [HIL_SENSOR, HIL_STATE_QUATERNION]
+        sensor, state = msgs
+    else:
+        for rec in msgs:
+            cls = type(rec)
+            if cls is HilSensor:
+                sensor = rec
+            elif cls is HilStateQuaternion:
+                state = rec
+            elif cls is HilGps:
+                gps = rec
+    if type(sensor) is not HilSensor or type(state) is not HilStateQuaternion:
+        return None
+    return SimFrame(sensor, state, gps if type(gps) is HilGps else None)  # type: ignore[arg-type]

@@ -45,15 +45,12 @@ from autopilot.hil import (
     FLAG_LOCKSTEP,
     MODE_FLAG_SAFETY_ARMED,
     HilActuatorControls,
-    HilGps,
-    HilSensor,
-    HilStateQuaternion,
     SimFrame,
 )
 from autopilot.hil_codec import (
     DecodeStats,
-    HilMessage,
     decode,
+    decode_frame,
     encode_hil_actuator_controls,
     encode_hil_gps,
     encode_hil_sensor_values,
@@ -225,24 +222,10 @@ class Runner:
             self._sim_seq = (seq + 3) & 0xFF
         else:
             self._sim_seq = (seq + 2) & 0xFF
-        msgs = decode(data, self.decode_stats)
-        sensor: HilMessage | None = None
-        state_msg: HilMessage | None = None
-        gps: HilMessage | None = None
-        if len(msgs) == 2:  # the usual frame: [HIL_SENSOR, HIL_STATE_QUATERNION]
-            sensor, state_msg = msgs
-        else:
-            for rec in msgs:
-                cls = type(rec)
-                if cls is HilSensor:
-                    sensor = rec
-                elif cls is HilStateQuaternion:
-                    state_msg = rec
-                elif cls is HilGps:
-                    gps = rec
-        if not isinstance(sensor, HilSensor) or not isinstance(state_msg, HilStateQuaternion):
+        frame = decode_frame(data, self.decode_stats)
+        if frame is None:
             raise RunnerError(f"the frame at t={t} us did not survive the codec round trip")
-        return SimFrame(sensor, state_msg, gps if isinstance(gps, HilGps) else None)
+        return frame
 
     def _reply_over_the_wire(self, reply: HilActuatorControls) -> HilActuatorControls:
         seq = self._ap_seq

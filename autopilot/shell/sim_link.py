@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.hil import FLAG_LOCKSTEP, HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame
-from autopilot.hil_codec import DecodeStats, decode, encode_hil_actuator_controls
+from autopilot.hil import FLAG_LOCKSTEP, HilActuatorControls, HilGps, SimFrame
+from autopilot.hil_codec import DecodeStats, decode_frame, encode_hil_actuator_controls
 
 log = logging.getLogger(__name__)
 
@@ -173,40 +173,29 @@ class SimLink:
             return False
         stats = self.stats
         stats.datagrams += 1
-        sensor = state = gps = None
-        for rec in decode(data, stats.decode):
-            cls = type(rec)
-            if cls is HilSensor:
-                sensor = rec
-            elif cls is HilStateQuaternion:
-                state = rec
-            elif cls is HilGps:
-                gps = rec
-        if sensor is None or state is None:
+        frame = decode_frame(data, stats.decode)
+        if frame is None:
             stats.incomplete += 1
             if not self._incomplete_logged:
                 self._incomplete_logged = True
                 log.warning("%s: a datagram without both HIL_SENSOR and HIL_STATE_QUATERNION was ignored "
                             "(further ones are only counted)", self.name)
             return False
-        assert isinstance(sensor, HilSensor) and isinstance(state, HilStateQuaternion)
-        if gps is not None:
-            assert isinstance(gps, HilGps)
-            self.last_gps = gps
+        if frame.gps is not None:
+            self.last_gps = frame.gps
         if self._stalled:
             self._stalled = False
             quiet = now - (self._last_frame_wall if self._last_frame_wall is not None else now)
             self._report(SEVERITY_INFO, f"{self.name}: frames resumed after {quiet:.1f} s")
         elif self._last_frame_wall is None:
-            log.info("%s: first frame (t=%.3f s)", self.name, sensor.time_usec * 1e-6)
+            log.info("%s: first frame (t=%.3f s)", self.name, frame.time_usec * 1e-6)
         self._last_frame_wall = now
 
-        t = sensor.time_usec
+        t = frame.time_usec
         if t == self._last_time_usec and self._last_reply_bytes:
             stats.repeats += 1
             self._send(self._last_reply_bytes)
             return True
-        frame = SimFrame(sensor, state, gps)
         if self._last_time_usec >= 0 and (t < self._last_time_usec or frame.is_reset):
             stats.resets += 1
             why = "FIELDS_RESET" if frame.is_reset else "time went backwards"

@@ -12,7 +12,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot import hil_codec
-from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion
+from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame
 from autopilot.hil_codec import DecodeStats, HilCodecError, decode, encode
 
 MESSAGES: list[tuple[type, Any]] = [
@@ -143,6 +143,18 @@ def test_several_frames_in_one_datagram_decode_in_order() -> None:
     stats = DecodeStats()
     assert decode(datagram, stats) == records
     assert stats.frames == len(records) and stats.skipped == 0
+
+
+def test_decode_frame_assembles_the_sim_datagram() -> None:
+    rng = np.random.default_rng(7)
+    by_cls = {r: random_record(rng, r, m) for r, m in MESSAGES}
+    sensor, state, gps = by_cls[HilSensor], by_cls[HilStateQuaternion], by_cls[HilGps]
+    two = encode(sensor, 0, 1, 1) + encode(state, 1, 1, 1)
+    assert hil_codec.decode_frame(two) == SimFrame(sensor, state, None)
+    assert hil_codec.decode_frame(two + encode(gps, 2, 1, 1)) == SimFrame(sensor, state, gps)
+    # a datagram without HIL_SENSOR or HIL_STATE_QUATERNION is no frame
+    assert hil_codec.decode_frame(encode(sensor, 0, 1, 1) + encode(gps, 2, 1, 1)) is None
+    assert hil_codec.decode_frame(b"\xfd\x00junk") is None
 
 
 def _actuators(t: int) -> HilActuatorControls:
