@@ -10,6 +10,9 @@ Endpoints and numbering (ARCHITECTURE.md, processes and links), instance N (defa
 - UDP server on ``BIND:5760+10N`` (``--gcs-port P``; 0 = any free port, logged; ``--no-gcs-server``);
 - ``--serial DEVICE[:BAUD]`` (default 57600 baud).
 
+MAVLink 2 message signing is off unless a key is given (``--signing-key``, ``--signing-key-file``, or
+SETUP_SIGNING on a secure link); what it does is described in :mod:`autopilot.shell.signing`.
+
 Exit codes: 0 after SIGINT/SIGTERM, 2 for bad input (an option, a file, a port in use) with one
 error line naming the option and the value.
 """
@@ -104,6 +107,26 @@ def _serial(text: str) -> tuple[str, int]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _endpoint_selectors(text: str) -> tuple[str, ...]:
+    from autopilot.shell.signing import ENDPOINT_KINDS
+
+    out = tuple(s.strip() for s in text.split(",") if s.strip())
+    for s in out:
+        if s not in ENDPOINT_KINDS and not any(s.startswith(k + ":") for k in ENDPOINT_KINDS):
+            raise argparse.ArgumentTypeError(f"{s!r} is neither an endpoint kind ({', '.join(ENDPOINT_KINDS)}) "
+                                             f"nor an endpoint name such as udp-out:127.0.0.1:14550")
+    return out
+
+
+def _signing_key(text: str) -> bytes:
+    from autopilot.shell.signing import SigningKeyError, parse_key
+
+    try:
+        return parse_key(text)
+    except SigningKeyError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description="quadpilot flight stack: flies the vehicle of `python -m sitl` in lockstep "
                                        "and talks MAVLink 2 to ground stations (QGroundControl, MAVProxy, MAVSDK).")
@@ -136,6 +159,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="report the simulator as stalled after S wall-clock seconds without frames (default 1)")
     p.add_argument("--pin-cpu", type=_int_in(0, 4095), default=None, metavar="K",
                    help="pin this process to CPU K (os.sched_setaffinity)")
+    g = p.add_argument_group("MAVLink 2 message signing (off unless a key is given; MAVSDK cannot sign)")
+    g.add_argument("--signing-key", type=_signing_key, default=None, metavar="HEX64",
+                   help="sign and verify with this 32-byte key (64 hex digits; visible to `ps`: prefer "
+                        "--signing-key-file); wins over the key file's content")
+    g.add_argument("--signing-key-file", type=Path, default=None, metavar="FILE",
+                   help="the key (64 hex digits), if the file exists; a key set by SETUP_SIGNING is saved "
+                        "there (mode 0600). The signing timestamp is kept in FILE.timestamp (else next to "
+                        "--params, as PARAMS.signing-timestamp)")
+    g.add_argument("--signing-allow-unsigned", action="store_true",
+                   help="accept unsigned frames on signed links too (signed ones are still verified); "
+                        "RADIO_STATUS is always accepted unsigned")
+    g.add_argument("--signing-links", type=_endpoint_selectors, default=None, metavar="LIST",
+                   help="comma-separated endpoint kinds (udp-out, udp-server, serial) or names whose links "
+                        "sign and verify while a key is set (default: all)")
+    g.add_argument("--signing-secure-links", type=_endpoint_selectors, default=("serial",), metavar="LIST",
+                   help="endpoint kinds or names where SETUP_SIGNING (addressed to us) may set the key "
+                        "(default: serial)")
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
                    help="stderr log level (default INFO)")
     return p
@@ -173,6 +213,7 @@ def run(args: argparse.Namespace) -> int:
     from autopilot.shell.endpoints import EndpointError
     from autopilot.shell.loop import AutopilotShell, FrameHook, ShellConfig
     from autopilot.shell.param_file import ParamFileError, load_params
+    from autopilot.shell.signing import ENDPOINT_KINDS, SigningKeyError, SigningManager, SigningOptions
     from autopilot.vehicle import AirframeError, load_airframe
 
     n = args.instance
@@ -191,6 +232,15 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"argument --params: {exc}") from None
         log.info("parameters: %d values loaded from %s", applied, args.params)
     core = AutopilotCore(airframe, store, controller=args.controller)
+    try:
+        signing = SigningManager(SigningOptions(
+            key=args.signing_key, key_file=args.signing_key_file,
+            timestamp_file=SigningOptions.default_timestamp_file(args.signing_key_file, args.params),
+            allow_unsigned=args.signing_allow_unsigned,
+            signed_links=args.signing_links if args.signing_links is not None else ENDPOINT_KINDS,
+            secure_links=args.signing_secure_links))
+    except SigningKeyError as exc:
+        raise UsageError(f"argument --signing-key-file: {exc}") from None
 
     before_step: FrameHook | None = None
     if args.mission is not None or args.script is not None:
@@ -220,6 +270,11 @@ def run(args: argparse.Namespace) -> int:
         shell = AutopilotShell(config, core, store, before_step=before_step)
     except (EndpointError, OSError) as exc:
         raise UsageError(str(exc.strerror or exc) if isinstance(exc, EndpointError) else str(exc)) from None
+    shell.hub.set_signing(signing)
+    if signing.active:
+        log.info("message signing on (key from %s) on %s; unsigned frames %s", signing.key_source,
+                 ", ".join(signing.options.signed_links),
+                 "accepted" if args.signing_allow_unsigned else "rejected (except RADIO_STATUS)")
 
     def stop(signum: int, _frame: FrameType | None) -> None:
         log.info("%s: stopping", signal.Signals(signum).name)
@@ -234,14 +289,16 @@ def run(args: argparse.Namespace) -> int:
         shell.run()
     finally:
         cpu_s = time.process_time() - cpu0
+        shell.hub.save_signing()
         shell.close()
         s = shell.sim.stats
         t = shell.hub.totals()
         per_frame_us = 1e6 * cpu_s / s.frames if s.frames else 0.0
         log.info("stopped: %d frames, %d repeats, %d resets, %d core errors; CPU %.1f s (%.0f us per frame); "
-                 "%d commands acknowledged; ground-station messages %d, bad %d, unknown %d, for others %d",
+                 "%d commands acknowledged; ground-station messages %d, bad %d, unknown %d, for others %d, "
+                 "rejected by signing %d",
                  s.frames, s.repeats, s.resets, s.core_errors, cpu_s, per_frame_us,
-                 shell.dispatcher.commands_acked, t.messages, t.bad_data, t.unknown, t.foreign)
+                 shell.dispatcher.commands_acked, t.messages, t.bad_data, t.unknown, t.foreign, t.signing_rejected)
     return 0
 
 

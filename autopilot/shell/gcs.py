@@ -13,6 +13,13 @@ BAD_DATA: a bad-CRC ARM does nothing), unknown message ids, our own echoed messa
 messages addressed to another system or component. A message whose handling raises is logged with its
 type and peer and counted; the loop goes on.
 
+Message signing (:mod:`autopilot.shell.signing`), optional and per link: a link whose endpoint is signed
+while a key is set has a :class:`~autopilot.shell.signing.LinkSigning`; its outgoing frames are signed
+(packed with a separate sending ``MAVLink`` object that carries the key, so that pymavlink's parser never
+checks signatures itself) and its incoming frames are verified after the cheap filters above; rejected
+frames are dropped and counted (``LinkStats.signing_rejected``). SETUP_SIGNING is accepted only on a
+secure link and only when addressed to our sysid and compid (:meth:`GcsHub.setup_signing`).
+
 :class:`GcsDispatcher` routes the rest: COMMAND_LONG/COMMAND_INT to :class:`~autopilot.shell.commands.
 CommandHandler` (exactly one COMMAND_ACK each, to the sender), the mission and parameter messages to
 H5b's :class:`~autopilot.shell.mission_protocol.MissionProtocol` and :class:`~autopilot.shell.
@@ -41,6 +48,7 @@ from autopilot.frames import GeoPoint, ned_from_geodetic
 from autopilot.modes import MavSeverity
 from autopilot.shell.commands import Command, CommandHandler
 from autopilot.shell.endpoints import Address, Endpoint, Peer
+from autopilot.shell.signing import LinkSigning, Rejection, SigningKeyError, SigningManager, SigningStats
 from autopilot.shell.telemetry import MessageFactory, Snapshot, StreamSchedule, data_stream_messages
 
 log = logging.getLogger(__name__)
@@ -55,7 +63,7 @@ MAX_DATAGRAMS_PER_READ = 16
 """Bounded work per loop iteration and endpoint, so that ground-station traffic never starves the sim."""
 
 _IGNORED = frozenset({
-    "COMMAND_ACK", "SYSTEM_TIME", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE", "SETUP_SIGNING", "RADIO_STATUS",
+    "COMMAND_ACK", "SYSTEM_TIME", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE", "RADIO_STATUS",
     "GPS_GLOBAL_ORIGIN", "SET_GPS_GLOBAL_ORIGIN", "PARAM_VALUE", "STATUSTEXT", "MISSION_CURRENT",
 })
 
@@ -77,6 +85,8 @@ class LinkStats:
     foreign: int = 0
     """Addressed to another system or component."""
     handler_errors: int = 0
+    signing_rejected: int = 0
+    """Dropped by message signing: unsigned, bad signature, replayed or stale timestamp."""
 
 
 class Link:
@@ -88,6 +98,10 @@ class Link:
         self.learned = learned
         self.created_s = now
         self.mav = self._new_parser(sysid, compid)
+        """Parses what the peer sends (never given a key: signatures are checked by :attr:`signing`)."""
+        self.tx = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        """Packs (and, with :attr:`signing`, signs) what we send: outgoing sequence number and timestamp."""
+        self.signing: LinkSigning | None = None
         self.schedule = StreamSchedule(now)
         self.stats = LinkStats()
         self.last_heard_s: float | None = None
@@ -103,9 +117,11 @@ class Link:
         return mav
 
     def send(self, msg: mavlink2.MAVLink_message) -> None:
-        mav = self.mav
-        buf = msg.pack(mav)
-        mav.seq = (mav.seq + 1) & 0xFF
+        tx = self.tx
+        if self.signing is not None:
+            self.signing.before_send()
+        buf = msg.pack(tx)
+        tx.seq = (tx.seq + 1) & 0xFF
         self.endpoint.send(self.peer.address, buf)
 
     def parse(self, data: bytes) -> list[Any]:
@@ -118,7 +134,6 @@ class Link:
         except Exception:  # a parser bug must not take the link down: count, start a fresh parser
             self.stats.bad_data += 1
             self.mav = self._new_parser(mav.srcSystem, mav.srcComponent)
-            self.mav.seq = mav.seq
             log.exception("%s: MAVLink parser failed; restarted it", self.peer)
             return []
         if self.datagrams and mav.buf_len() > 0:
@@ -133,17 +148,104 @@ class Link:
 class GcsHub:
     """All ground-station links over all endpoints: receive, filter, send, broadcast, expire."""
 
-    def __init__(self, sysid: int, compid: int, endpoints: Iterable[Endpoint], now: float) -> None:
+    def __init__(self, sysid: int, compid: int, endpoints: Iterable[Endpoint], now: float,
+                 signing: SigningManager | None = None) -> None:
         self.sysid = sysid
         self.compid = compid
         self.endpoints: list[Endpoint] = list(endpoints)
         self.links: dict[Peer, Link] = {}
         self.last_gcs_heartbeat_s: float | None = None
         """Wall-clock time of the last HEARTBEAT from any ground station (GCS link-loss detection)."""
+        self.signing = signing
+        """Message signing (None: none in this process; SETUP_SIGNING is then ignored)."""
+        self._reject_logged_s = -1e9
         for ep in self.endpoints:
             for addr in ep.fixed_addresses():
                 peer = Peer(ep.name, addr)
                 self.links[peer] = Link(peer, ep, sysid, compid, now, learned=False)
+        self._attach_all()
+
+    # ---- signing --------------------------------------------------------------------------------
+    def set_signing(self, signing: SigningManager | None) -> None:
+        """Use ``signing`` from now on (before the first send: the process wires it after building the hub)."""
+        self.signing = signing
+        self._attach_all()
+
+    def _attach(self, link: Link) -> None:
+        old = link.signing
+        if old is not None:
+            old.disable()
+            if self.signing is not None:
+                self.signing.retired.add(old.stats)
+        link.signing = None
+        if self.signing is not None:
+            link.signing = self.signing.for_link(link.endpoint.kind, link.endpoint.name, link.tx.signing)
+
+    def _attach_all(self) -> None:
+        if self.signing is not None:
+            self.signing.note_timestamps(self._link_signings())
+        for link in self.links.values():
+            self._attach(link)
+
+    def _link_signings(self) -> list[LinkSigning]:
+        return [lk.signing for lk in self.links.values() if lk.signing is not None]
+
+    def setup_signing(self, link: Link, msg: Any) -> bool:
+        """SETUP_SIGNING: accepted only on a secure link and addressed to us (our sysid and compid, not 0).
+        An all-zero key with a zero initial timestamp turns signing off. True if applied."""
+        m = self.signing
+        who = f"SETUP_SIGNING from sysid {msg.get_srcSystem()} on {link.peer}"
+        if m is None:
+            log.warning("%s ignored: message signing is not available here", who)
+            return False
+        if not m.is_secure(link.endpoint.kind, link.endpoint.name):
+            log.warning("%s ignored: not a secure link (see --signing-secure-links)", who)
+            return False
+        if msg.target_system != self.sysid or msg.target_component != self.compid:
+            log.warning("%s ignored: not addressed to sysid %d compid %d", who, self.sysid, self.compid)
+            return False
+        key = bytes(msg.secret_key)
+        initial = int(msg.initial_timestamp)
+        if not any(key):
+            if initial != 0:
+                log.warning("%s ignored: an all-zero key with a non-zero timestamp", who)
+                return False
+            m.set_key(None, 0, who)
+            log.info("message signing turned off by %s", who)
+        else:
+            try:
+                m.set_key(key, initial, who)
+            except SigningKeyError as exc:
+                log.warning("%s ignored: %s", who, exc)
+                return False
+            log.info("message signing key set by %s", who)
+        self._attach_all()
+        return True
+
+    def save_signing(self) -> None:
+        """Persist the signing timestamp now (at exit)."""
+        if self.signing is not None:
+            self.signing.save(self._link_signings())
+
+    def signing_totals(self) -> SigningStats:
+        """Signing counts over all links, current and retired."""
+        t = SigningStats()
+        if self.signing is not None:
+            t.add(self.signing.retired)
+        for lk in self._link_signings():
+            t.add(lk.stats)
+        return t
+
+    def _reject(self, link: Link, msg: Any, reason: Rejection, now: float) -> None:
+        """Count; log the first rejection of each reason on each link, at most one line a second (a peer that
+        changes its source port on every datagram gets a new link each time)."""
+        link.stats.signing_rejected += 1
+        sig = link.signing
+        if sig is not None and reason not in sig.reported and now - self._reject_logged_s >= 1.0:
+            self._reject_logged_s = now
+            sig.reported.add(reason)
+            log.warning("signing: dropped %s from sysid %d compid %d on %s: %s (further drops counted)",
+                        msg.get_type(), msg.get_srcSystem(), msg.get_srcComponent(), link.peer, reason.value)
 
     def _link_for(self, ep: Endpoint, addr: Address, now: float) -> Link:
         peer = Peer(ep.name, addr)
@@ -153,8 +255,9 @@ class GcsHub:
             if len(learned) >= MAX_LEARNED_PEERS:
                 oldest = min(learned, key=lambda lk: lk.last_heard_s or 0.0)
                 log.warning("too many ground-station peers: forgetting %s", oldest.peer)
-                del self.links[oldest.peer]
+                self._forget(oldest.peer)
             link = Link(peer, ep, self.sysid, self.compid, now, learned=True)
+            self._attach(link)
             self.links[peer] = link
             log.info("new ground-station peer %s", peer)
         return link
@@ -183,6 +286,12 @@ class GcsHub:
                 if (ts is not None and ts not in (0, sysid)) or (tc is not None and tc not in (0, compid)):
                     stats.foreign += 1
                     continue
+                signing = link.signing
+                if signing is not None:
+                    reason = signing.check(msg.get_msgbuf(), msg.get_msgId(), src, msg.get_srcComponent())
+                    if reason is not None:
+                        self._reject(link, msg, reason, now)
+                        continue
                 link.last_heard_s = now
                 if link.quiet_reported:
                     link.quiet_reported = False
@@ -224,7 +333,15 @@ class GcsHub:
                 gone.append(peer)
         for peer in gone:
             log.info("forgetting ground-station peer %s (quiet for %.0f s)", peer, PEER_TIMEOUT_S)
-            del self.links[peer]
+            self._forget(peer)
+        if self.signing is not None:
+            self.signing.poll(now, self._link_signings())
+
+    def _forget(self, peer: Peer) -> None:
+        link = self.links.pop(peer)
+        if link.signing is not None and self.signing is not None:
+            self.signing.retired.add(link.signing.stats)
+            self.signing.note_timestamps((link.signing,))
 
     def totals(self) -> LinkStats:
         t = LinkStats()
@@ -236,6 +353,7 @@ class GcsHub:
             t.own_echo += s.own_echo
             t.foreign += s.foreign
             t.handler_errors += s.handler_errors
+            t.signing_rejected += s.signing_rejected
         return t
 
 
@@ -307,6 +425,8 @@ class GcsDispatcher:
             return
         if mtype in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(link, msg, now)
+        elif mtype == "SETUP_SIGNING":
+            self._hub.setup_signing(link, msg)
         elif mtype == "PING":
             if msg.target_system == 0 and msg.target_component == 0:
                 link.send(self._factory.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(),
