@@ -56,7 +56,8 @@ class BatteryModel:
         self._params = params
         self._version = -1
         self._energy_used_j = 0.0
-        self._last = BatteryEstimate(0.0, 0.0, 100.0, 0.0)
+        self._power_w = 0.0
+        self._last: BatteryEstimate | None = None
         self._sync()
         self._last = self._estimate(0.0)
 
@@ -76,6 +77,7 @@ class BatteryModel:
     def reset(self) -> None:
         """A fresh battery (after a simulator reset)."""
         self._energy_used_j = 0.0
+        self._power_w = 0.0
         self._last = self._estimate(0.0)
 
     def power_w(self, thrusts_n: Sequence[float]) -> float:
@@ -87,14 +89,23 @@ class BatteryModel:
                 p += thrust * math.sqrt(thrust) * k
         return p
 
-    def update(self, thrusts_n: Sequence[float], dt_s: float) -> BatteryEstimate:
-        """Integrate ``dt_s`` seconds at the power of ``thrusts_n`` (see :meth:`power_w`); the new estimate."""
+    def integrate(self, thrusts_n: Sequence[float], dt_s: float) -> None:
+        """Integrate ``dt_s`` seconds at the power of ``thrusts_n`` (see :meth:`power_w`), once per frame.
+
+        The estimate itself is built only when :attr:`estimate` is read (telemetry reads it a few times a
+        second, not per frame); it is the same record :meth:`update` would have returned.
+        """
         self._sync()
         power = self.power_w(thrusts_n)
         if dt_s > 0.0:
             self._energy_used_j += power * dt_s
-        self._last = self._estimate(power)
-        return self._last
+        self._power_w = power
+        self._last = None
+
+    def update(self, thrusts_n: Sequence[float], dt_s: float) -> BatteryEstimate:
+        """Integrate ``dt_s`` seconds at the power of ``thrusts_n`` (see :meth:`power_w`); the new estimate."""
+        self.integrate(thrusts_n, dt_s)
+        return self.estimate
 
     def _estimate(self, power_w: float) -> BatteryEstimate:
         frac = max(0.0, 1.0 - self._energy_used_j / self._capacity_j)
@@ -103,4 +114,6 @@ class BatteryModel:
 
     @property
     def estimate(self) -> BatteryEstimate:
+        if self._last is None:
+            self._last = self._estimate(self._power_w)
         return self._last

@@ -54,7 +54,7 @@ from autopilot.control.wind_estimator import WindEstimator
 from autopilot.estimate import geodetic_of, origin_of, state_from_frame
 from autopilot.frames import GRAVITY_M_S2, GeoPoint, Quat, Vec3, euler_from_quat, geodetic_from_ned, ned_from_geodetic
 from autopilot.guidance import Guidance, GuidanceLimits, Phase
-from autopilot.hil import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, SimFrame
+from autopilot.hil import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, HilStateQuaternion, SimFrame
 from autopilot.mission.items import MissionItem
 from autopilot.mission.sequencer import (
     Climb,
@@ -195,6 +195,18 @@ ON_GROUND_SPEED_M_S = 0.5
 """Disarmed and on the ground: IN_AIR once faster than this (it is being carried or thrown). Disarmed in the air,
 it is ON_GROUND again after moving slower than LNDMC_Z_VEL_MAX for LNDMC_TRIG_TIME (a falling vehicle never is)."""
 _WE_NAMES = {1: "drag", 2: "paper"}
+# Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
+_ON_GROUND = MavLandedState.ON_GROUND
+_LS_TAKEOFF = MavLandedState.TAKEOFF
+_IN_AIR = MavLandedState.IN_AIR
+_LANDING = MavLandedState.LANDING
+_MISSION_ACTIVE = MissionState.ACTIVE
+_MISSION_COMPLETE = MissionState.COMPLETE
+_MODE_MISSION = FlightMode.MISSION
+_MODE_TAKEOFF = FlightMode.TAKEOFF
+_DESCEND = Phase.DESCEND
+_NO_WRENCH = Wrench(0.0, ZERO3)
+"""No thrust, no torque (frozen: shared)."""
 _UNUSED_CONTROLS = (0.0,) * 12
 """HIL_ACTUATOR_CONTROLS.controls[4..15]."""
 
@@ -234,7 +246,8 @@ class AutopilotCore:
         self._home: GeoPoint | None = None
         self._home_ned: Vec3 | None = None
         self._state: VehicleState | None = None
-        self._frame_geo = (0.0, 0.0, 0.0)
+        self._frame_truth: HilStateQuaternion | None = None
+        """The last frame's ground truth (its geodetic position is converted only when asked for)."""
         self._last_reply: HilActuatorControls | None = None
         self._armed = False
         self._flying = False
@@ -246,7 +259,7 @@ class AutopilotCore:
         self._takeoff_ground_down_m = 0.0
         self._takeoff_target_down_m: float | None = None
         self._saturation = NO_SATURATION
-        self._applied = Wrench(0.0, ZERO3)
+        self._applied = _NO_WRENCH
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
         self._last_gps_us: int | None = None
@@ -319,8 +332,9 @@ class AutopilotCore:
             self._origin = origin_of(frame)
         state = state_from_frame(frame, self._origin)
         self._state = state
-        self._frame_geo = geodetic_of(frame.state)
-        self._sync_params()
+        self._frame_truth = frame.state
+        if self.params.version != self._params_version:
+            self._sync_params()
 
         gps = frame.gps
         if gps is not None and gps.fix_type >= GPS_FIX_3D:
@@ -335,8 +349,10 @@ class AutopilotCore:
             self._text(MavSeverity.INFO, "Home position set")
 
         self._update_landed(t, state)
-        self._auto_disarm(t)
-        self._run_mode(t, state)
+        if self._armed:
+            if not self._flying:
+                self._auto_disarm(t)
+            self._run_mode(t, state)
 
         commands: tuple[float, float, float, float]
         if self._armed and self._flying and dt_s > 0.0:
@@ -360,19 +376,19 @@ class AutopilotCore:
             commands = out.commands
             thrusts: tuple[float, ...] = out.thrusts_n
         elif self._armed:
-            out = self._mixer.mix(Wrench(0.0, ZERO3))  # on the ground: motors at idle
+            out = self._mixer.mix(_NO_WRENCH)  # on the ground: motors at idle
             self._saturation = NO_SATURATION
             self._applied = out.achieved
             self._setpoint = None
             commands = out.commands
             thrusts = out.thrusts_n
         else:
-            self._applied = Wrench(0.0, ZERO3)
+            self._applied = _NO_WRENCH
             self._setpoint = None
             commands = (0.0, 0.0, 0.0, 0.0)
             thrusts = ()
         self._motor_commands = commands
-        self._battery.update(thrusts, dt_s)
+        self._battery.integrate(thrusts, dt_s)
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if self._armed else 0)
         reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
         self._last_reply = reply
@@ -390,6 +406,12 @@ class AutopilotCore:
         return self._last_gps_us is not None and self._t_us is not None \
             and self._t_us - self._last_gps_us <= GPS_TIMEOUT_USEC
 
+    @property
+    def _frame_geo(self) -> tuple[float, float, float]:
+        """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
+        truth = self._frame_truth
+        return (0.0, 0.0, 0.0) if truth is None else geodetic_of(truth)
+
     def _set_home_here(self) -> None:
         lat, lon, alt = self._frame_geo
         self._home = GeoPoint(lat, lon, alt)
@@ -403,7 +425,7 @@ class AutopilotCore:
         return ref - self._state.pos_ned_m[2]
 
     def _on_ground(self) -> bool:
-        return self._landed is MavLandedState.ON_GROUND
+        return self._landed is _ON_GROUND
 
     def _arming_check(self) -> tuple[bool, str]:
         if self._state is None:
@@ -460,15 +482,17 @@ class AutopilotCore:
             return
         phase = self._guidance.phase(t)
         height = self._takeoff_ground_down_m - state.pos_ned_m[2]
-        if self._landed is MavLandedState.ON_GROUND:
-            self._landed = MavLandedState.TAKEOFF
-        if self._landed is MavLandedState.TAKEOFF and height >= self._takeoff_height_m:
-            self._landed = MavLandedState.IN_AIR
-        if phase is Phase.DESCEND:
-            if self._landed is MavLandedState.IN_AIR:
-                self._landed = MavLandedState.LANDING
-        elif self._landed is MavLandedState.LANDING:
-            self._landed = MavLandedState.IN_AIR  # the landing was interrupted (another mode)
+        landed = self._landed
+        if landed is _ON_GROUND:
+            landed = _LS_TAKEOFF
+        if landed is _LS_TAKEOFF and height >= self._takeoff_height_m:
+            landed = _IN_AIR
+        if phase is _DESCEND:
+            if landed is _IN_AIR:
+                landed = _LANDING
+        elif landed is _LANDING:
+            landed = _IN_AIR  # the landing was interrupted (another mode)
+        self._landed = landed
         # touchdown, in any mode (PX4's land detector): commanded below where the vehicle stays, thrust under
         # the (nominal) weight, no vertical motion, for LNDMC_TRIG_TIME
         sp = self._guidance.last_setpoint
@@ -518,9 +542,9 @@ class AutopilotCore:
         if not self._armed:
             return
         mode = self._mode
-        if mode is FlightMode.MISSION:
+        if mode is _MODE_MISSION:
             self._run_mission(t, state)
-        elif mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None:
+        elif mode is _MODE_TAKEOFF and self._takeoff_target_down_m is not None:
             done = self._guidance.finished(t) and abs(state.pos_ned_m[2] - self._takeoff_target_down_m) \
                 <= self._sequencer.config.alt_radius_m
             if done:
@@ -530,18 +554,19 @@ class AutopilotCore:
 
     def _run_mission(self, t: float, state: VehicleState) -> None:
         seq = self._sequencer
-        if seq.state is not MissionState.ACTIVE:
+        if seq.state is not _MISSION_ACTIVE:
             return
         assert self._origin is not None and self._home is not None
-        flown = self._planned_target_id is not None and seq.target is not None \
-            and seq.target.target_id == self._planned_target_id and self._guidance.finished(t)
+        planned, target = self._planned_target_id, seq.target
+        flown = planned is not None and target is not None and target.target_id == planned \
+            and self._guidance.finished(t)
         for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._origin, self._home, flown):
             if isinstance(ev, MissionItemReached):
                 self._emit(ev)
                 self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
             elif isinstance(ev, SpeedChange):
                 self._apply_speed_change(ev)
-        if seq.state is MissionState.COMPLETE:
+        if seq.state is _MISSION_COMPLETE:
             self._text(MavSeverity.INFO, "Mission complete")
         target = seq.target
         if target is not None and target.target_id != self._planned_target_id:

@@ -66,6 +66,17 @@ PASS_RADIUS_FACTOR = 3.0
 
 NEAR_ZERO_SPEED_M_S = 1e-9
 
+# The commands as plain ints for the per-frame checks (an IntEnum member lookup costs about 0.1 us each).
+_WAYPOINT = int(MavCmd.NAV_WAYPOINT)
+_LOITER_TIME = int(MavCmd.NAV_LOITER_TIME)
+_RETURN_TO_LAUNCH = int(MavCmd.NAV_RETURN_TO_LAUNCH)
+_LAND = int(MavCmd.NAV_LAND)
+_TAKEOFF = int(MavCmd.NAV_TAKEOFF)
+_DELAY = int(MavCmd.NAV_DELAY)
+_CHANGE_SPEED = int(MavCmd.DO_CHANGE_SPEED)
+_HOLD_COMMANDS = frozenset((_WAYPOINT, _LOITER_TIME, _DELAY))
+_YAW_COMMANDS = frozenset((_WAYPOINT, _TAKEOFF, _LAND))
+
 
 @dataclass(frozen=True, slots=True)
 class SequencerConfig:
@@ -160,6 +171,10 @@ class HoldHere:
 NavTarget = FlyLeg | Climb | Land | ReturnHome | HoldHere
 
 
+_MISSING = object()
+"""Not in the NED cache (None is a cached value)."""
+
+
 class _Phase(Enum):
     APPROACH = "approach"
     HOLDING = "holding"
@@ -173,20 +188,20 @@ def _finite_or(value: float, default: float) -> float:
 
 def hold_time_s(item: MissionItem) -> float:
     """The time to stay at an item once reached (s): waypoint/loiter p1, delay p1; 0 otherwise."""
-    if item.command in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME, MavCmd.NAV_DELAY):
+    if item.command in _HOLD_COMMANDS:
         return max(0.0, _finite_or(item.param1, 0.0))
     return 0.0
 
 
 def item_yaw_rad(item: MissionItem) -> float | None:
     """The yaw an item asks for (p4 in degrees for waypoint, takeoff, land), or None (keep the heading)."""
-    if item.command in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_TAKEOFF, MavCmd.NAV_LAND) and math.isfinite(item.param4):
+    if item.command in _YAW_COMMANDS and math.isfinite(item.param4):
         return wrap_pi(math.radians(item.param4))
     return None
 
 
 def _is_fly_through(item: MissionItem) -> bool:
-    return item.command == MavCmd.NAV_WAYPOINT and hold_time_s(item) == 0.0
+    return item.command == _WAYPOINT and hold_time_s(item) == 0.0
 
 
 def _is_leg_stop(item: MissionItem) -> bool:
@@ -244,6 +259,8 @@ class MissionSequencer:
             if item.seq != i:
                 raise ValueError(f"items[{i}].seq = {item.seq}: mission items must be numbered 0..{len(items) - 1}")
         self._items = tuple(items)
+        self._fly_through = tuple(_is_fly_through(it) for it in self._items)
+        """Per item: a fly-through waypoint (items are immutable, so this is worked out once)."""
         self._ned_cache = {}
         self._reset_progress(0)
 
@@ -315,8 +332,9 @@ class MissionSequencer:
 
     def item_pos_ned(self, seq: int) -> Vec3 | None:
         """The NED position (m) of a position item, None for "here" and items without a position."""
-        if seq in self._ned_cache:
-            return self._ned_cache[seq]
+        cached = self._ned_cache.get(seq, _MISSING)
+        if cached is not _MISSING:
+            return cached  # type: ignore[return-value]
         item = self._items[seq]
         pos: Vec3 | None = None
         if item.has_position and not item.position_is_here and self._ref is not None:
@@ -339,7 +357,7 @@ class MissionSequencer:
         return origin.alt_m - home.alt_m
 
     def _acc_radius(self, item: MissionItem) -> float:
-        if item.command == MavCmd.NAV_WAYPOINT and math.isfinite(item.param2) and item.param2 > 0.0:
+        if item.command == _WAYPOINT and math.isfinite(item.param2) and item.param2 > 0.0:
             return item.param2
         return self.config.acc_radius_m
 
@@ -353,7 +371,7 @@ class MissionSequencer:
     def _passed(self, seq: int, pos: Vec3) -> bool:
         """A fly-through waypoint inside a leg whose plane the vehicle has crossed, close enough."""
         wps = self._leg_wps
-        if seq not in wps or seq == wps[-1] or not _is_fly_through(self._items[seq]):
+        if seq not in wps or seq == wps[-1] or not self._fly_through[seq]:
             return False
         p = self.item_pos_ned(seq)
         if p is None:
@@ -406,7 +424,7 @@ class MissionSequencer:
         """Check the current item; when it is reached emit events and go on (True), else False."""
         cmd = item.command
         seq = item.seq
-        if cmd == MavCmd.DO_CHANGE_SPEED:
+        if cmd == _CHANGE_SPEED:
             change = _speed_change(item)
             if change is not None:
                 events.append(change)
@@ -414,7 +432,7 @@ class MissionSequencer:
             events.append(MissionItemReached(seq))
             self._advance()
             return True
-        if cmd in (MavCmd.NAV_LAND, MavCmd.NAV_RETURN_TO_LAUNCH):
+        if cmd in (_LAND, _RETURN_TO_LAUNCH):
             if not on_ground:
                 return False
             events.append(MissionItemReached(seq))
@@ -422,13 +440,13 @@ class MissionSequencer:
             self._target = HoldHere(self._new_id(), seq)
             self._leg_seqs = ()
             return True
-        if cmd == MavCmd.NAV_TAKEOFF:
+        if cmd == _TAKEOFF:
             if pos[2] > self._item_down_m(item) + self.config.alt_radius_m:
                 return False
             events.append(MissionItemReached(seq))
             self._advance()
             return True
-        if cmd == MavCmd.NAV_DELAY:
+        if cmd == _DELAY:
             self._start_hold(t_s, hold_time_s(item), seq)  # reached when the delay is over
             return True
         # NAV_WAYPOINT, NAV_LOITER_TIME
@@ -474,22 +492,22 @@ class MissionSequencer:
         """Issue the target for the current, not yet reached, item unless the present target covers it."""
         cmd = item.command
         seq = item.seq
-        yaw = item_yaw_rad(item)
         target = self._target
-        if isinstance(target, Climb) and target.seq == seq and cmd != MavCmd.NAV_TAKEOFF:
+        if isinstance(target, Climb) and target.seq == seq and cmd != _TAKEOFF:
             # the climb before the first position item of a mission started on the ground
             if pos[2] > target.down_m + self.config.alt_radius_m:
                 return
             self._climbed = True
             target = self._target = None
-        if isinstance(target, FlyLeg) and cmd == MavCmd.NAV_LAND and seq in self._leg_seqs:
+        if isinstance(target, FlyLeg) and cmd == _LAND and seq in self._leg_seqs:
             if not self._within(seq, pos):
                 return
             target = None  # at the land position that ended the leg: now descend
-            self._target = Land(self._new_id(), seq, self.item_pos_ned(seq), yaw)
+            self._target = Land(self._new_id(), seq, self.item_pos_ned(seq), item_yaw_rad(item))
             return
         if target is not None:
-            return
+            return  # the present target covers the item (checked on every frame: no more work than this)
+        yaw = item_yaw_rad(item)
         if cmd == MavCmd.NAV_TAKEOFF:
             self._target = Climb(self._new_id(), seq, self._item_down_m(item), yaw)
         elif cmd == MavCmd.NAV_RETURN_TO_LAUNCH:
