@@ -197,10 +197,11 @@ class AutopilotShell:
         if self._snap is None or key != self._snap_key:
             status = self.core.status() if self.sim.has_frames else None
             totals = self.hub.totals()
-            received = totals.messages + totals.bad_data
-            drop = 100.0 * totals.bad_data / received if received else 0.0
+            dropped = totals.bad_data + totals.signing_rejected  # SYS_STATUS errors_comm and drop rate
+            received = totals.messages + dropped
+            drop = 100.0 * dropped / received if received else 0.0
             self._snap = Snapshot(status, self.sim.last_gps, self.sim.alive(self._clock()),
-                                  totals.bad_data, drop, self.load_pct)
+                                  dropped, drop, self.load_pct)
             self._snap_key = key
         return self._snap
 

@@ -94,6 +94,9 @@ def test_unsigned_or_wrong_key_client_ignored(stack: Stack, key: bytes | None) -
             hb = c.wait_heartbeat()
             assert hb is not None and hb.get_msgbuf()[2] & m2.MAVLINK_IFLAG_SIGNED
     reason = "unsigned" if key is None else "bad signature"
+    with client(stack, KEY, 246) as c:  # the drops show in SYS_STATUS errors_comm, as bad frames do
+        st = c.recv("SYS_STATUS", 5.0)
+        assert st is not None and st.errors_comm > 0
     text = stack.log_text()
     assert any("signing: dropped" in line and "from sysid 247 compid 190" in line and line.endswith(
         f": {reason} (further drops counted)") for line in text.splitlines()), "rejection not logged"
