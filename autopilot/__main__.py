@@ -79,10 +79,10 @@ def _positive(text: str) -> float:
 
 
 def _host_port(text: str) -> tuple[str, int]:
-    from autopilot.shell.sim_link import parse_host_port
+    from autopilot.shell.endpoints import parse_host_port
 
     try:
-        return parse_host_port(text, "--sim")
+        return parse_host_port(text, "address")
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -93,7 +93,7 @@ def _udp_url(text: str) -> tuple[str, int]:
     if not (text.startswith("udp:") or text.startswith("udpout:")):
         raise argparse.ArgumentTypeError(f"expected udp:HOST:PORT, got {text!r}")
     try:
-        return parse_udp_url(text)
+        return parse_udp_url(text, f"address {text!r}")
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 

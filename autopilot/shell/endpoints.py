@@ -56,16 +56,11 @@ class EndpointError(OSError):
     """An endpoint cannot be opened; the message names it and what to change."""
 
 
-def parse_udp_url(text: str, what: str = "--out") -> tuple[str, int]:
-    """``udp:HOST:PORT`` (or ``udpout:``, or bare ``HOST:PORT``) -> (host, port); ValueError names the text."""
-    body = text
-    for prefix in ("udpout:", "udp:"):
-        if text.startswith(prefix):
-            body = text[len(prefix):]
-            break
-    host, sep, port_text = body.rpartition(":")
+def parse_host_port(text: str, what: str) -> tuple[str, int]:
+    """``HOST:PORT`` -> (host, port). Raises ValueError naming ``what`` and the text."""
+    host, sep, port_text = text.rpartition(":")
     if not sep or not host:
-        raise ValueError(f"{what}: expected udp:HOST:PORT, got {text!r}")
+        raise ValueError(f"{what}: expected HOST:PORT, got {text!r}")
     try:
         port = int(port_text)
     except ValueError:
@@ -73,6 +68,14 @@ def parse_udp_url(text: str, what: str = "--out") -> tuple[str, int]:
     if not 0 < port < 65536:
         raise ValueError(f"{what}: port must be 1..65535, got {port} in {text!r}")
     return host.strip("[]"), port
+
+
+def parse_udp_url(text: str, what: str = "--out") -> tuple[str, int]:
+    """``udp:HOST:PORT`` (or ``udpout:``, or bare ``HOST:PORT``) -> (host, port); ValueError names the text."""
+    for prefix in ("udpout:", "udp:"):
+        if text.startswith(prefix):
+            return parse_host_port(text[len(prefix):], what)
+    return parse_host_port(text, what)
 
 
 def parse_serial_spec(text: str, default_baud: int = 57600) -> tuple[str, int]:

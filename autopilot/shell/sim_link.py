@@ -67,20 +67,6 @@ class SimLinkStats:
     decode: DecodeStats = field(default_factory=DecodeStats)
 
 
-def parse_host_port(text: str, what: str) -> tuple[str, int]:
-    """``HOST:PORT`` -> (host, port). Raises ValueError naming ``what`` and the text."""
-    host, sep, port_text = text.rpartition(":")
-    if not sep or not host:
-        raise ValueError(f"{what}: expected HOST:PORT, got {text!r}")
-    try:
-        port = int(port_text)
-    except ValueError:
-        raise ValueError(f"{what}: port must be an integer, got {port_text!r} in {text!r}") from None
-    if not 0 < port < 65536:
-        raise ValueError(f"{what}: port must be 1..65535, got {port} in {text!r}")
-    return host.strip("[]"), port
-
-
 class SimLink:
     """The autopilot's end of the lockstep link; owned and driven by the loop (one thread).
 
