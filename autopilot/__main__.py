@@ -30,6 +30,8 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, NoReturn
 
+from autopilot.cli_args import int_in, positive
+
 if TYPE_CHECKING:
     from autopilot.core import AutopilotCore
     from autopilot.script import ScriptedStart
@@ -54,28 +56,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"autopilot: error: {message} (see {self.prog} --help)\n")
-
-
-def _int_in(lo: int, hi: int):  # type: ignore[no-untyped-def]
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{text!r} is out of range [{lo}, {hi}]")
-        return v
-    return parse
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0.0 or v != v or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return v
 
 
 def _host_port(text: str) -> tuple[str, int]:
@@ -130,7 +110,7 @@ def _signing_key(text: str) -> bytes:
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description="quadpilot flight stack: flies the vehicle of `python -m sitl` in lockstep "
                                        "and talks MAVLink 2 to ground stations (QGroundControl, MAVProxy, MAVSDK).")
-    p.add_argument("--instance", type=_int_in(0, MAX_INSTANCE), default=0, metavar="N",
+    p.add_argument("--instance", type=int_in(0, MAX_INSTANCE), default=0, metavar="N",
                    help="instance number: system id N+1, default ports offset by N (default 0)")
     p.add_argument("--sim", type=_host_port, default=None, metavar="HOST:PORT",
                    help="the simulator's UDP address (default 127.0.0.1:4560+N)")
@@ -138,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also send MAVLink to this UDP address (repeatable); defaults 127.0.0.1:14550 and "
                         "127.0.0.1:14540+N are always included unless --no-default-outs")
     p.add_argument("--no-default-outs", action="store_true", help="do not send to 14550 and 14540+N")
-    p.add_argument("--gcs-port", type=_int_in(0, 65535), default=None, metavar="P",
+    p.add_argument("--gcs-port", type=int_in(0, 65535), default=None, metavar="P",
                    help="UDP port where ground stations connect (default 5760+10N; 0 = any free port, logged)")
     p.add_argument("--no-gcs-server", action="store_true", help="no UDP server endpoint")
     p.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
@@ -155,9 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="load this mission at start (QGC WPL 110 .waypoints; every line is an item)")
     p.add_argument("--script", type=Path, default=None, metavar="FILE",
                    help="timed commands in simulated time (a scripted start for repeatable flights)")
-    p.add_argument("--stall-timeout", type=_positive, default=1.0, metavar="S",
+    p.add_argument("--stall-timeout", type=positive, default=1.0, metavar="S",
                    help="report the simulator as stalled after S wall-clock seconds without frames (default 1)")
-    p.add_argument("--pin-cpu", type=_int_in(0, 4095), default=None, metavar="K",
+    p.add_argument("--pin-cpu", type=int_in(0, 4095), default=None, metavar="K",
                    help="pin this process to CPU K (os.sched_setaffinity)")
     g = p.add_argument_group("MAVLink 2 message signing (off unless a key is given; MAVSDK cannot sign)")
     g.add_argument("--signing-key", type=_signing_key, default=None, metavar="HEX64",

@@ -26,6 +26,7 @@ from typing import NoReturn
 
 import numpy as np
 
+from autopilot.cli_args import int_in, number_in, positive
 from autopilot.frames import DEFAULT_HOME, GeoPoint, Vec3
 from autopilot.vehicle import AirframeError, load_airframe
 
@@ -77,41 +78,15 @@ def _gust(text: str) -> tuple[float, float, Vec3]:
     return (start, duration, (n, e, d))
 
 
-def _number(text: str, lo: float, hi: float, lo_open: bool = False) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
-        raise argparse.ArgumentTypeError(f"{text!r} is out of range {'(' if lo_open else '['}{lo:g}, {hi:g}]")
-    return v
-
-
-def _positive(text: str) -> float:
-    return _number(text, 0.0, 1e9, lo_open=True)
-
-
 def _nonnegative(text: str) -> float:
-    return _number(text, 0.0, 1e6)
-
-
-def _int_in(lo: int, hi: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{text!r} is out of range [{lo}, {hi}]")
-        return v
-    return parse
+    return number_in(text, 0.0, 1e6)
 
 
 def _speed(text: str) -> float | None:
     if text == "max":
         return None
     try:
-        return _positive(text)
+        return positive(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"expected 'max' or a factor > 0 (1 = real time), got {text!r}") from None
 
@@ -119,14 +94,14 @@ def _speed(text: str) -> float | None:
 # ---- serve ------------------------------------------------------------------------------------------------
 
 def configure_serve(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--instance", type=_int_in(0, 60975), default=0, metavar="N",
+    p.add_argument("--instance", type=int_in(0, 60975), default=0, metavar="N",
                    help="instance number: listen on UDP 4560+N (default 0)")
-    p.add_argument("--port", type=_int_in(0, 65535), default=None, metavar="P",
+    p.add_argument("--port", type=int_in(0, 65535), default=None, metavar="P",
                    help="listen on this UDP port instead of 4560+N (0: any free port, logged)")
     p.add_argument("--bind", default="127.0.0.1", metavar="ADDR", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="1|K|max",
                    help="pace to K x real time, or 'max' for no pacing (default 1); the flight is the same")
-    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, metavar="S",
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, metavar="S",
                    help="seed of all randomness (default 0)")
     p.add_argument("--home", type=_home, default=DEFAULT_HOME, metavar="LAT,LON,ALT",
                    help="geodetic origin, degrees and m AMSL (default 47.397742,8.545594,488)")
@@ -137,21 +112,21 @@ def configure_serve(p: argparse.ArgumentParser) -> None:
                    help="Dryden turbulence intensity (horizontal sigma, m/s); 0 = none")
     p.add_argument("--gust", type=_gust, action="append", default=[], metavar="START,DURATION,N,E,D",
                    help="a 1-cosine gust: start s, duration s, peak m/s NED (repeatable)")
-    p.add_argument("--frame-rate", type=_positive, default=500.0, metavar="HZ",
+    p.add_argument("--frame-rate", type=positive, default=500.0, metavar="HZ",
                    help="lockstep frames per simulated second (default 500)")
-    p.add_argument("--physics-rate", type=_positive, default=1000.0, metavar="HZ",
+    p.add_argument("--physics-rate", type=positive, default=1000.0, metavar="HZ",
                    help="RK4 steps per simulated second, a multiple of the frame rate (default 1000)")
     p.add_argument("--no-noise", action="store_true", help="exact sensors: no noise, no bias")
     p.add_argument("--log", type=Path, default=None, metavar="FILE",
                    help="write ground truth, commands and sensors per frame (CSV) to FILE")
-    p.add_argument("--timeout-ms", type=_positive, default=100.0, metavar="MS",
+    p.add_argument("--timeout-ms", type=positive, default=100.0, metavar="MS",
                    help="resend the frame when no reply came within MS wall-clock ms (default 100)")
-    p.add_argument("--max-time", type=_positive, default=None, metavar="S",
+    p.add_argument("--max-time", type=positive, default=None, metavar="S",
                    help="stop after S simulated seconds")
     p.add_argument("--on-new-peer", choices=("reset", "continue"), default="reset",
                    help="when a new autopilot address takes over from a silent one: reset the plant "
                         "(default) or continue the flight")
-    p.add_argument("--pin-cpu", type=_int_in(0, 4095), default=None, metavar="K",
+    p.add_argument("--pin-cpu", type=int_in(0, 4095), default=None, metavar="K",
                    help="pin this process to CPU K (os.sched_setaffinity)")
 
 
@@ -239,7 +214,7 @@ def run_serve(args: argparse.Namespace) -> int:
 
 def configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument("--airframe", type=Path, default=None, metavar="FILE", help="airframe TOML file")
-    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, metavar="S", help="seed (default 0)")
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, metavar="S", help="seed (default 0)")
 
 
 def run_demo(args: argparse.Namespace) -> int:
