@@ -39,6 +39,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from groundstation.errors import FileFieldError
+
 WPL_HEADER = "QGC WPL 110"
 WPL_COLUMNS = ("index", "current", "frame", "command", "param1", "param2", "param3", "param4",
                "x", "y", "z", "autocontinue")
@@ -56,16 +58,8 @@ _MAV_FRAME = {k: v for k, v in mavlink2.enums["MAV_FRAME"].items()
               if not v.name.endswith("ENUM_END") and "RESERVED" not in v.name}
 
 
-class MissionFileError(ValueError):
+class MissionFileError(FileFieldError):
     """A mission file that cannot be uploaded; ``location`` is "line N" or "mission.items[i]", ``field`` the field."""
-
-    def __init__(self, location: str, field_name: str, message: str, source: str = "") -> None:
-        self.location = location
-        self.field = field_name
-        self.message = message
-        self.source = source
-        prefix = f"{source}: " if source else ""
-        super().__init__(f"{prefix}{location}, field {field_name}: {message}")
 
 
 @dataclass(frozen=True)

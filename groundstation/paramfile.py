@@ -21,6 +21,8 @@ import struct
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from groundstation.errors import FileFieldError
+
 MAV_PARAM_TYPE_REAL32 = 9
 MAV_PARAM_TYPE_REAL64 = 10
 PARAM_TYPE_NAMES = {1: "UINT8", 2: "INT8", 3: "UINT16", 4: "INT16", 5: "UINT32", 6: "INT32", 7: "UINT64",
@@ -29,12 +31,8 @@ _INT_FORMATS = {1: "<B", 2: "<b", 3: "<H", 4: "<h", 5: "<I", 6: "<i"}
 MAX_NAME_LEN = 16
 
 
-class ParamFileError(ValueError):
-    def __init__(self, location: str, field_name: str, message: str, source: str = "") -> None:
-        self.location = location
-        self.field = field_name
-        prefix = f"{source}: " if source else ""
-        super().__init__(f"{prefix}{location}, field {field_name}: {message}")
+class ParamFileError(FileFieldError):
+    """A parameter file that cannot be loaded; ``location`` is "line N", ``field`` the field."""
 
 
 @dataclass(frozen=True)
