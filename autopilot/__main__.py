@@ -33,8 +33,8 @@ from typing import TYPE_CHECKING, NoReturn
 from autopilot.cli_args import int_in, positive
 
 if TYPE_CHECKING:
-    from autopilot.core import AutopilotCore
-    from autopilot.script import ScriptedStart
+    from autopilot.flight.core import AutopilotCore
+    from autopilot.flight.script import ScriptedStart
 
 PROG = "python -m autopilot"
 log = logging.getLogger("autopilot")
@@ -188,13 +188,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 def run(args: argparse.Namespace) -> int:
     # Imported here so that --help and argument errors stay fast.
     from autopilot.control import CONTROLLER_NAMES
-    from autopilot.core import AutopilotCore
-    from autopilot.param_table import make_param_store
+    from autopilot.flight.core import AutopilotCore
+    from autopilot.flight.param_table import make_param_store
+    from autopilot.model.vehicle import AirframeError, load_airframe
     from autopilot.shell.endpoints import EndpointError
     from autopilot.shell.loop import AutopilotShell, FrameHook, ShellConfig
     from autopilot.shell.param_file import ParamFileError, load_params
     from autopilot.shell.signing import ENDPOINT_KINDS, SigningKeyError, SigningManager, SigningOptions
-    from autopilot.vehicle import AirframeError, load_airframe
 
     n = args.instance
     if args.controller not in CONTROLLER_NAMES:
@@ -283,10 +283,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _scripted_start(core: AutopilotCore, mission: Path | None, script: Path | None) -> ScriptedStart:
-    """The scripted start of :mod:`autopilot.script`: a mission and timed commands in simulated time,
+    """The scripted start of :mod:`autopilot.flight.script`: a mission and timed commands in simulated time,
     applied right before each new frame's step (the in-process runner does the same)."""
+    from autopilot.flight.script import ScriptedStart, ScriptError, load_script
     from autopilot.mission.plan_file import PlanFileError, load_plan
-    from autopilot.script import ScriptedStart, ScriptError, load_script
 
     items = None
     if mission is not None:

@@ -94,10 +94,10 @@ def run_two_process(workdir: Path, sim_time_s: float, pin: bool) -> tuple[float,
 
 def in_process_breakdown(workdir: Path, sim_time_s: float) -> tuple[float, float, float]:
     """(in-process RTF, core.step us per frame, everything else us per frame) for the same flight."""
-    from autopilot.core import AutopilotCore
-    from autopilot.vehicle import load_airframe
+    from autopilot.flight.core import AutopilotCore
+    from autopilot.model.vehicle import load_airframe
     from sitl import runner
-    from sitl.plant import PlantConfig
+    from sitl.physics.plant import PlantConfig
 
     mission, script = workdir / "m.waypoints", workdir / "s.toml"
     spent = [0.0, 0]

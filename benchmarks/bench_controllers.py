@@ -17,12 +17,12 @@ import math
 import timeit
 
 from autopilot.control import CONTROLLER_NAMES, PARAMS, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
-from autopilot.frames import cross, quat_from_euler
-from autopilot.mixer import PARAMS as MIXER_PARAMS
-from autopilot.mixer import Mixer
-from autopilot.params import ParamStore
-from autopilot.types import TrajectoryPoint, VehicleState, Wrench
-from autopilot.vehicle import load_airframe
+from autopilot.control.mixer import PARAMS as MIXER_PARAMS
+from autopilot.control.mixer import Mixer
+from autopilot.model.frames import cross, quat_from_euler
+from autopilot.model.params import ParamStore
+from autopilot.model.types import TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.vehicle import load_airframe
 
 
 def inputs(n: int) -> list[tuple[VehicleState, TrajectoryPoint]]:

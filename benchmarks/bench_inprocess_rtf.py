@@ -5,8 +5,8 @@ Goal: >= 200x real time (PERFORMANCE_ANCHORS.md: RotorPy reaches 0.55x at 1 kHz,
 What is timed: :meth:`sitl.runner.Runner.run` (the whole loop: sensors, frame building, the MAVLink codec round
 trip both ways, the autopilot, the plant's two RK4 substeps, the result arrays), simulated seconds divided by
 wall seconds, median of ``--reps`` runs after a warm-up. The autopilot is
-:class:`autopilot.follower.TrajectoryFollower` flying the paper's helix (r = 1 m, 0.5 rad/s, 0.1 m/s climb) with
-each controller, and :class:`autopilot.core.AutopilotCore` (the whole flight stack: modes, guidance, battery)
+:class:`autopilot.flight.follower.TrajectoryFollower` flying the paper's helix (r = 1 m, 0.5 rad/s, 0.1 m/s climb) with
+each controller, and :class:`autopilot.flight.core.AutopilotCore` (the whole flight stack: modes, guidance, battery)
 holding a hover after a scripted take-off; and, as the floor, no autopilot at all (fixed hover commands: the
 plant, the frames, the codec and the runner only). Sensor noise on. Each with and without the codec round trip.
 
@@ -35,11 +35,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from autopilot.control import CONTROLLER_NAMES, make_controller  # noqa: E402
-from autopilot.core import AutopilotCore  # noqa: E402
-from autopilot.estimate import state_from_frame  # noqa: E402
-from autopilot.follower import TrajectoryFollower  # noqa: E402
-from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame  # noqa: E402
-from autopilot.hil_codec import (  # noqa: E402
+from autopilot.control.mixer import Mixer  # noqa: E402
+from autopilot.estimation.truth import state_from_frame  # noqa: E402
+from autopilot.flight.core import AutopilotCore  # noqa: E402
+from autopilot.flight.follower import TrajectoryFollower  # noqa: E402
+from autopilot.flight.param_table import make_param_store  # noqa: E402
+from autopilot.flight.script import ScriptedStart, parse_script  # noqa: E402
+from autopilot.guidance.trajectory import Helix  # noqa: E402
+from autopilot.hil.codec import (  # noqa: E402
     DecodeStats,
     decode,
     encode_hil_actuator_controls,
@@ -47,14 +50,11 @@ from autopilot.hil_codec import (  # noqa: E402
     encode_hil_sensor_values,
     encode_hil_state_quaternion_values,
 )
-from autopilot.mixer import Mixer  # noqa: E402
-from autopilot.param_table import make_param_store  # noqa: E402
-from autopilot.script import ScriptedStart, parse_script  # noqa: E402
-from autopilot.trajectory import Helix  # noqa: E402
-from autopilot.types import NO_SATURATION  # noqa: E402
-from autopilot.vehicle import Airframe, load_airframe  # noqa: E402
+from autopilot.hil.records import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame  # noqa: E402
+from autopilot.model.types import NO_SATURATION  # noqa: E402
+from autopilot.model.vehicle import Airframe, load_airframe  # noqa: E402
 from sitl.hil_frames import gps_message, sensor_values, state_values  # noqa: E402
-from sitl.plant import Plant, PlantConfig  # noqa: E402
+from sitl.physics.plant import Plant, PlantConfig  # noqa: E402
 from sitl.runner import Autopilot, Runner, ScriptedCore  # noqa: E402
 
 HELIX = Helix((0.0, 0.0, -5.0), 1.0, 0.1, 0.5, 1e6, ramp_in_s=2.0)

@@ -31,9 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from autopilot.frames import DEFAULT_HOME  # noqa: E402
-from autopilot.hil import HilActuatorControls  # noqa: E402
-from autopilot.hil_codec import (  # noqa: E402
+from autopilot.hil.codec import (  # noqa: E402
     HilMessage,
     decode,
     encode,
@@ -42,11 +40,13 @@ from autopilot.hil_codec import (  # noqa: E402
     encode_hil_state_quaternion_values,
     frame_time_usec,
 )
-from autopilot.vehicle import load_airframe  # noqa: E402
+from autopilot.hil.records import HilActuatorControls  # noqa: E402
+from autopilot.model.frames import DEFAULT_HOME  # noqa: E402
+from autopilot.model.vehicle import load_airframe  # noqa: E402
 from sitl.hil_frames import build_frame, gps_message, sensor_values, state_values  # noqa: E402
 from sitl.lockstep import LockstepConfig, LockstepServer  # noqa: E402
-from sitl.plant import Plant, PlantConfig, PlantState  # noqa: E402
-from sitl.sensors import SensorReadings  # noqa: E402
+from sitl.physics.plant import Plant, PlantConfig, PlantState  # noqa: E402
+from sitl.physics.sensors import SensorReadings  # noqa: E402
 
 AIRFRAME = load_airframe()
 CONTROLS = (AIRFRAME.hover_command,) * 4 + (0.0,) * 12

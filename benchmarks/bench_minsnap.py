@@ -3,7 +3,8 @@
 Waypoints: a seeded random walk with steps of 0.5-1.5 m; limits 2 m/s, 3 m/s^2. Build time is the median of
 ``--reps`` builds of ``MinSnapTrajectory.through`` (validation, time allocation, banded solve, limit search
 and time scaling, the sampling tables), after one warm-up, for the plain min-snap (``max_deviation_m=None``) and
-the corner-aware one (``max_deviation_m=0.5``, :mod:`autopilot.trajectory.corners`). The goal is 50 waypoints in
+the corner-aware one (``max_deviation_m=0.5``, :mod:`autopilot.guidance.trajectory.corners`). The goal is 50
+waypoints in
 <= 10 ms (RotorPy's cvxopt-based generator takes 160-225 ms on these machines).
 
 Corners: for a 5 m square, a 20 m square, a lawnmower survey (6 lanes of 30 m, 5 m apart) and a figure-eight
@@ -23,7 +24,7 @@ import time
 
 import numpy as np
 
-from autopilot.trajectory import Helix, MinSnapTrajectory, PaperWaypointTrajectory, Trajectory
+from autopilot.guidance.trajectory import Helix, MinSnapTrajectory, PaperWaypointTrajectory, Trajectory
 
 BOUND_M = 0.5
 CORNER_ACC_M_S2 = 2.0

@@ -21,10 +21,10 @@ import time
 
 import numpy as np
 
-from autopilot.vehicle import load_airframe
-from sitl.dynamics import DynamicsParams, QuadDynamics
-from sitl.plant import Gust, Plant, PlantConfig, WindConfig
-from sitl.wind import WindModel
+from autopilot.model.vehicle import load_airframe
+from sitl.physics.dynamics import DynamicsParams, QuadDynamics
+from sitl.physics.plant import Gust, Plant, PlantConfig, WindConfig
+from sitl.physics.wind import WindModel
 
 FRAME_USEC = 2000
 

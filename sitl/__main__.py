@@ -27,8 +27,8 @@ from typing import NoReturn
 import numpy as np
 
 from autopilot.cli_args import int_in, number_in, positive
-from autopilot.frames import DEFAULT_HOME, GeoPoint, Vec3
-from autopilot.vehicle import AirframeError, load_airframe
+from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Vec3
+from autopilot.model.vehicle import AirframeError, load_airframe
 
 PROG = "python -m sitl"
 log = logging.getLogger("sitl")
@@ -150,7 +150,7 @@ def run_serve(args: argparse.Namespace) -> int:
     # imported here: `python -m sitl demo` and `--help` need none of it
     from sitl.framelog import FrameLog
     from sitl.lockstep import SIM_PORT_BASE, LockstepConfig, LockstepServer, pin_to_cpu
-    from sitl.plant import Gust, Plant, PlantConfig, WindConfig
+    from sitl.physics.plant import Gust, Plant, PlantConfig, WindConfig
 
     try:
         airframe = load_airframe(args.airframe)

@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 
 if TYPE_CHECKING:
-    from sitl.plant import PlantState
-    from sitl.sensors import SensorReadings
+    from sitl.physics.plant import PlantState
+    from sitl.physics.sensors import SensorReadings
 
 COLUMNS: tuple[str, ...] = (
     "time_usec", "time_s", "reset",

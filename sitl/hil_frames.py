@@ -1,15 +1,15 @@
 """Plant state and sensor readings (SI) to one lockstep frame (MAVLink units): the only place of that conversion.
 
-:func:`build_frame` makes the :class:`~autopilot.hil.SimFrame` the simulator sends each frame:
+:func:`build_frame` makes the :class:`~autopilot.hil.records.SimFrame` the simulator sends each frame:
 
 - ``HIL_SENSOR`` from the sensor readings: specific force (m/s^2, FRD), rates (rad/s, FRD), magnetic
   field (gauss, FRD), static pressure (hPa), pressure altitude (m AMSL), temperature (degC);
   ``diff_pressure`` 0 (no airspeed sensor); ``fields_updated`` = accel | gyro | mag | baro as PX4's
-  ``SensorSource`` masks, plus bit 31 (:data:`~autopilot.hil.FIELDS_RESET`) on the first frame after a reset.
+  ``SensorSource`` masks, plus bit 31 (:data:`~autopilot.hil.records.FIELDS_RESET`) on the first frame after a reset.
 - ``HIL_STATE_QUATERNION`` from the true state (ground truth): quaternion FRD -> NED, body rates,
   position in degE7 / mm AMSL (tangent plane at ``home``), velocity NED in cm/s, air speed
   ``|v - wind|`` in cm/s (indicated = true: no pressure-altitude correction at these heights), specific
-  force FRD in mG (milli standard-g, :data:`~autopilot.frames.GRAVITY_M_S2`).
+  force FRD in mG (milli standard-g, :data:`~autopilot.model.frames.GRAVITY_M_S2`).
 - ``HIL_GPS`` when the readings carry a new fix: degE7, mm AMSL, ``eph``/``epv`` in cm (PX4 reads them
   as cm) from the noise model's sigmas, ground speed and NED velocity in cm/s, course over ground in
   cdeg (0..35999; 65535 when the ground speed rounds to 0), ``time_usec`` = the time the fix was
@@ -26,8 +26,7 @@ import math
 import struct
 from typing import TYPE_CHECKING
 
-from autopilot.frames import EARTH_RADIUS_M, GRAVITY_M_S2, GeoPoint, Quat
-from autopilot.hil import (
+from autopilot.hil.records import (
     FIELDS_ACCEL,
     FIELDS_BARO,
     FIELDS_GYRO,
@@ -38,10 +37,11 @@ from autopilot.hil import (
     HilStateQuaternion,
     SimFrame,
 )
+from autopilot.model.frames import EARTH_RADIUS_M, GRAVITY_M_S2, GeoPoint, Quat
 
 if TYPE_CHECKING:
-    from sitl.plant import PlantState
-    from sitl.sensors import GpsReading, SensorReadings
+    from sitl.physics.plant import PlantState
+    from sitl.physics.sensors import GpsReading, SensorReadings
 
 FIELDS_UPDATED = FIELDS_ACCEL | FIELDS_GYRO | FIELDS_MAG | FIELDS_BARO
 """What every frame's HIL_SENSOR carries (PX4 SimulatorMavlink's SensorSource masks)."""

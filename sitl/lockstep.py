@@ -42,9 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
-from autopilot.frames import GeoPoint
-from autopilot.hil import MODE_FLAG_SAFETY_ARMED, HilActuatorControls
-from autopilot.hil_codec import (
+from autopilot.hil.codec import (
     DecodeStats,
     HilMessage,
     decode,
@@ -52,10 +50,12 @@ from autopilot.hil_codec import (
     encode_hil_sensor_values,
     encode_hil_state_quaternion_values,
 )
+from autopilot.hil.records import MODE_FLAG_SAFETY_ARMED, HilActuatorControls
+from autopilot.model.frames import GeoPoint
 from sitl.framelog import FrameLog
 from sitl.hil_frames import gps_message, sensor_values, state_values
-from sitl.plant import PlantState
-from sitl.sensors import SensorReadings
+from sitl.physics.plant import PlantState
+from sitl.physics.sensors import SensorReadings
 
 log = logging.getLogger("sitl.lockstep")
 
@@ -86,7 +86,7 @@ class PortInUseError(OSError):
 
 
 class SteppablePlant(Protocol):
-    """What the server needs of :class:`sitl.plant.Plant`."""
+    """What the server needs of :class:`sitl.physics.plant.Plant`."""
 
     @property
     def time_usec(self) -> int: ...
@@ -152,7 +152,7 @@ class LockstepStats:
     """HIL_ACTUATOR_CONTROLS with a time after the current frame's: ignored."""
     unexpected: int = 0
     """Decoded HIL messages that are not HIL_ACTUATOR_CONTROLS: ignored. (Other message ids, malformed
-    frames and garbage are counted in the server's :class:`~autopilot.hil_codec.DecodeStats`.)"""
+    frames and garbage are counted in the server's :class:`~autopilot.hil.codec.DecodeStats`.)"""
     foreign: int = 0
     """Datagrams from an address other than the autopilot's: ignored."""
     bad_commands: int = 0

@@ -5,7 +5,7 @@ simulator link (:mod:`autopilot.shell.sim_link`) do between them, in the same or
 
   1. ``readings = plant.sensors()`` (once per frame: it advances the noise state), ``state = plant.state``;
   2. with ``codec=True`` (default), the datagram the server sends: HIL_SENSOR + HIL_STATE_QUATERNION
-     (+ HIL_GPS when a fix is due), encoded by :mod:`autopilot.hil_codec` from :mod:`sitl.hil_frames`' field
+     (+ HIL_GPS when a fix is due), encoded by :mod:`autopilot.hil.codec` from :mod:`sitl.hil_frames`' field
      values exactly as the server encodes them, and decoded again, as the autopilot receives it; with
      ``codec=False``, ``build_frame(state, readings, home, reset)`` (:mod:`sitl.hil_frames`: the same records);
   3. ``autopilot.step(frame)``; the reply's ``time_usec`` is forced to the frame's and ``flags`` gets the
@@ -18,11 +18,11 @@ simulator link (:mod:`autopilot.shell.sim_link`) do between them, in the same or
 
 The run ends once the plant's time reaches the end time (``--max-time`` semantics: the frame that reaches it
 is the last one stepped), or after the frame for which ``stop`` returns True. Randomness: the seed becomes
-``numpy.random.default_rng(seed)`` handed to the :class:`~sitl.plant.Plant`, as ``python -m sitl --seed S``
+``numpy.random.default_rng(seed)`` handed to the :class:`~sitl.physics.plant.Plant`, as ``python -m sitl --seed S``
 does, so a flight with the same seed and the same inputs at the same simulated times gives the same log,
 bit for bit, in-process and over UDP.
 
-:func:`run_in_process` flies the whole flight core (:class:`autopilot.core.AutopilotCore`) with an optional
+:func:`run_in_process` flies the whole flight core (:class:`autopilot.flight.core.AutopilotCore`) with an optional
 mission file and a script of timed commands, as ``python -m autopilot`` would against ``python -m sitl``.
 
 Pure: no sockets, clocks or threads (the log file is the only I/O, and only when asked for).
@@ -39,15 +39,10 @@ from typing import Protocol
 
 import numpy as np
 
-from autopilot.core import AutopilotCore
-from autopilot.frames import GeoPoint
-from autopilot.hil import (
-    FLAG_LOCKSTEP,
-    MODE_FLAG_SAFETY_ARMED,
-    HilActuatorControls,
-    SimFrame,
-)
-from autopilot.hil_codec import (
+from autopilot.flight.core import AutopilotCore
+from autopilot.flight.param_table import make_param_store
+from autopilot.flight.script import ScriptedStart, load_script
+from autopilot.hil.codec import (
     DecodeStats,
     decode,
     decode_frame,
@@ -56,15 +51,20 @@ from autopilot.hil_codec import (
     encode_hil_sensor_values,
     encode_hil_state_quaternion_values,
 )
+from autopilot.hil.records import (
+    FLAG_LOCKSTEP,
+    MODE_FLAG_SAFETY_ARMED,
+    HilActuatorControls,
+    SimFrame,
+)
 from autopilot.mission.plan_file import load_plan
-from autopilot.param_table import make_param_store
-from autopilot.script import ScriptedStart, load_script
-from autopilot.types import TrajectoryPoint, fast_init
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import GeoPoint
+from autopilot.model.types import TrajectoryPoint, fast_init
+from autopilot.model.vehicle import Airframe
 from sitl.framelog import FrameLog
 from sitl.hil_frames import build_frame, gps_message, sensor_values, state_values
-from sitl.plant import Plant, PlantConfig, PlantState
-from sitl.sensors import SensorReadings
+from sitl.physics.plant import Plant, PlantConfig, PlantState
+from sitl.physics.sensors import SensorReadings
 
 SIM_SYSID = 1
 SIM_COMPID = 200
@@ -80,7 +80,8 @@ class RunnerError(ValueError):
 
 
 class Autopilot(Protocol):
-    """What the runner flies: :class:`autopilot.core.AutopilotCore`, :class:`autopilot.follower.TrajectoryFollower`."""
+    """What the runner flies: :class:`autopilot.flight.core.AutopilotCore`,
+    :class:`autopilot.flight.follower.TrajectoryFollower`."""
 
     def step(self, frame: SimFrame) -> HilActuatorControls: ...
 
@@ -332,7 +333,7 @@ class Runner:
 
 
 class ScriptedCore:
-    """The flight core with its scripted start (:class:`autopilot.script.ScriptedStart`) called right before
+    """The flight core with its scripted start (:class:`autopilot.flight.script.ScriptedStart`) called right before
     each ``core.step(frame)``, as the autopilot process's loop does with ``--mission`` / ``--script``."""
 
     def __init__(self, core: AutopilotCore, hook: ScriptedStart | None) -> None:
@@ -360,8 +361,8 @@ def run_in_process(airframe: Airframe, plant_config: PlantConfig, seed: int, con
     ``python -m sitl --seed SEED [--log L] --max-time DURATION``, without sockets (same frames, same log).
 
     ``mission_file`` is a QGC WPL 110 file (:func:`autopilot.mission.plan_file.load_plan`), ``script_file`` a
-    script of timed commands (:func:`autopilot.script.load_script`); parameters are the defaults
-    (:func:`autopilot.param_table.make_param_store`). Raises the loaders' errors for bad files.
+    script of timed commands (:func:`autopilot.flight.script.load_script`); parameters are the defaults
+    (:func:`autopilot.flight.param_table.make_param_store`). Raises the loaders' errors for bad files.
     """
     core = AutopilotCore(airframe, make_param_store(), controller=controller)
     hook = None

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.frames import GRAVITY_M_S2
-from autopilot.vehicle import Airframe
-from sitl.plant import Plant, PlantConfig, PlantState
+from autopilot.model.frames import GRAVITY_M_S2
+from autopilot.model.vehicle import Airframe
+from sitl.physics.plant import Plant, PlantConfig, PlantState
 
 
 @dataclass(frozen=True, slots=True)

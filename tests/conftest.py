@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.vehicle import Airframe, load_airframe
+from autopilot.model.vehicle import Airframe, load_airframe
 
 
 @pytest.fixture(scope="session")

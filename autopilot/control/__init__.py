@@ -13,7 +13,7 @@ airframe)``. The controllers take their nominal model from the parameters (NOM_*
 airframe, so experiments can give them a wrong model; the airframe only gives geometry to the mixer
 and the estimators' aerodynamic constants.
 
-``PARAMS`` here is every parameter of this package (the mixer's are ``autopilot.mixer.PARAMS``).
+``PARAMS`` here is every parameter of this package (the mixer's are ``autopilot.control.mixer.PARAMS``).
 May import: the standard library, numpy/scipy (construction time only), autopilot.{frames, types,
 params, vehicle}.
 """
@@ -33,8 +33,8 @@ from autopilot.control.wind_estimator import (
     WindEstimator,
     make_wind_estimator,
 )
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.vehicle import Airframe
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.vehicle import Airframe
 
 CONTROLLER_NAMES: tuple[str, ...] = ("fl", "adaptive", "geometric")
 

@@ -74,9 +74,9 @@ import scipy.linalg
 
 from autopilot.control.base import ControllerError, NominalModel, check_dt, check_force
 from autopilot.control.feedback_linearization import FLGains, LawTerms, inverse_dynamics_law
-from autopilot.frames import GRAVITY_M_S2, Vec3
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.frames import GRAVITY_M_S2, Vec3
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("ADP_GAM_M", 1.0, 1e-3, 1e12, "-", "Adaptation Gamma for the mass (eq. 18; rate ~ 1/Gamma)"),

@@ -1,8 +1,8 @@
 """What every controller shares: the :class:`Controller` protocol and the nominal model it believes in.
 
-A controller turns the state estimate and a flat-output setpoint into a :class:`~autopilot.types.Wrench`
-(collective thrust along -z FRD and body torques); the :class:`~autopilot.mixer.Mixer` turns that into
-motor commands and reports :class:`~autopilot.types.Saturation`, which the next ``update`` receives so
+A controller turns the state estimate and a flat-output setpoint into a :class:`~autopilot.model.types.Wrench`
+(collective thrust along -z FRD and body torques); the :class:`~autopilot.control.mixer.Mixer` turns that into
+motor commands and reports :class:`~autopilot.model.types.Saturation`, which the next ``update`` receives so
 that adaptation and integrators can freeze while the motors cannot deliver.
 
 External disturbance force: every controller has ``set_disturbance_force_ned(force_ned_n)``. The force
@@ -11,7 +11,7 @@ External disturbance force: every controller has ``set_disturbance_force_ned(for
 produce ``m * a_cmd - m * g * e3 - force`` instead of ``m * a_cmd - m * g * e3``. It is held until set
 again; ``reset()`` clears it.
 
-Conventions (see :mod:`autopilot.frames`): NED world, FRD body, ZYX Euler angles (roll right wing down,
+Conventions (see :mod:`autopilot.model.frames`): NED world, FRD body, ZYX Euler angles (roll right wing down,
 pitch nose up, yaw clockwise from above), SI units. The paper writes its vertical axis up; each
 controller converts it once, where it reads the state (commented there).
 """
@@ -22,10 +22,10 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from autopilot.frames import Vec3
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import Vec3
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.vehicle import Airframe
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("NOM_MASS", 0.18, 0.005, 20.0, "kg", "Nominal vehicle mass the controllers assume (paper VI.A: 0.18)"),

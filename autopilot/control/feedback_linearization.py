@@ -2,7 +2,7 @@
 
 Generalised coordinates (paper II): ``q = (z, phi, theta, psi)``. The paper's z points **up**; here it is
 the altitude ``h = -down`` (NED), converted once in :func:`inverse_dynamics_law` where the state is read.
-``phi, theta, psi`` are the NED/FRD ZYX Euler angles of :mod:`autopilot.frames`.
+``phi, theta, psi`` are the NED/FRD ZYX Euler angles of :mod:`autopilot.model.frames`.
 
 Model (eqs. 1-5, with the gravity row divided by cos(phi)cos(theta) as in the parametric eq. 6; eq. 1
 prints it undivided, which is not what the Lagrangian gives):
@@ -54,9 +54,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from autopilot.control.base import NominalModel, check_dt, check_force
-from autopilot.frames import GRAVITY_M_S2, Vec3
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.frames import GRAVITY_M_S2, Vec3
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("FL_KP_XY", 6.0, 0.0, 100.0, "1/s^2", "FL horizontal position gain (eqs. 14-15 Kp_x, Kp_y)"),

@@ -28,9 +28,9 @@ import math
 from dataclasses import dataclass
 
 from autopilot.control.base import NominalModel, check_dt, check_force
-from autopilot.frames import GRAVITY_M_S2, Vec3
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.frames import GRAVITY_M_S2, Vec3
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("GEO_KX", 6.0, 0.0, 100.0, "1/s^2", "Geometric position gain per unit mass (Lee kx / m)"),

@@ -60,10 +60,10 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from autopilot.control.base import ControllerError, NominalModel, check_dt
-from autopilot.frames import GRAVITY_M_S2, Vec3
-from autopilot.params import ParamSpec, ParamStore
-from autopilot.types import VehicleState, Wrench, fast_init
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import GRAVITY_M_S2, Vec3
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import VehicleState, Wrench, fast_init
+from autopilot.model.vehicle import Airframe
 
 AIR_DENSITY_KG_M3 = 1.225
 """The estimators' model air density (ISA sea level)."""

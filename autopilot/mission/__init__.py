@@ -6,5 +6,5 @@ sent), the few MAVLink mission constants as IntEnums (the one place they are def
 core), and the sequencer that says which item to fly next.
 
 May import: the standard library and the autopilot's other pure modules. Never pymavlink (only
-autopilot.hil_codec and autopilot.shell may), never sockets, clocks, threads or processes.
+autopilot.hil.codec and autopilot.shell may), never sockets, clocks, threads or processes.
 """

@@ -49,9 +49,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
-from autopilot.frames import GeoPoint, Vec3, ned_from_geodetic, wrap_pi
 from autopilot.mission.items import MavCmd, MissionItem, MissionState
-from autopilot.params import ParamSpec, ParamStore
+from autopilot.model.frames import GeoPoint, Vec3, ned_from_geodetic, wrap_pi
+from autopilot.model.params import ParamSpec, ParamStore
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("NAV_ACC_RAD", 1.0, 0.05, 200.0, "m",

@@ -2,7 +2,7 @@
 
 What lives here (one thread, no hidden state outside the objects the loop owns):
   - sim_link: the lockstep link to ``python -m sitl`` (HIL frames in, one HIL_ACTUATOR_CONTROLS out per
-    frame, through the fast codec :mod:`autopilot.hil_codec`); stall detection on the wall clock.
+    frame, through the fast codec :mod:`autopilot.hil.codec`); stall detection on the wall clock.
   - endpoints: the transports to ground stations (UDP out, a UDP server that learns its peers, serial).
   - gcs: the MAVLink links (one parser, sequence counter and stream schedule per peer) and the
     dispatch of what ground stations send; commands: COMMAND_LONG/COMMAND_INT -> the flight core.

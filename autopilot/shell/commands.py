@@ -17,7 +17,7 @@ Supported commands and their parameters:
 - 400 COMPONENT_ARM_DISARM: p1 1 arm, 0 disarm; p2 21196 forces a disarm in the air. Arming needs live
   simulator frames (else TEMPORARILY_REJECTED) and the core's checks.
 - 176 DO_SET_MODE: p1 base mode (CUSTOM_MODE_ENABLED), p2/p3 in the PX4 layout or an ArduCopter number
-  in p2 with p3 0/NaN (:func:`autopilot.modes.decode_do_set_mode`); unsupported modes -> UNSUPPORTED.
+  in p2 with p3 0/NaN (:func:`autopilot.flight.modes.decode_do_set_mode`); unsupported modes -> UNSUPPORTED.
 - 300 MISSION_START: p1 first item (NaN or < 0: from the current item).
 - 22 NAV_TAKEOFF: COMMAND_LONG p7 = altitude above home (m; NaN = the default takeoff altitude);
   COMMAND_INT z in the frame's altitude (GLOBAL/GLOBAL_INT: AMSL; *_RELATIVE_ALT*: above home).
@@ -43,11 +43,11 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.modes import CommandResult, FlightMode, MavResult, MavSeverity, decode_do_set_mode
+from autopilot.flight.modes import CommandResult, FlightMode, MavResult, MavSeverity, decode_do_set_mode
 from autopilot.shell.telemetry import MSG_ID_PROTOCOL_VERSION, MessageFactory, Snapshot, StreamSchedule
 
 if TYPE_CHECKING:
-    from autopilot.core import AutopilotCore
+    from autopilot.flight.core import AutopilotCore
 
 log = logging.getLogger(__name__)
 

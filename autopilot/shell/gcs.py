@@ -43,9 +43,9 @@ from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.core import AutopilotCore, OffboardTarget
-from autopilot.frames import GeoPoint, ned_from_geodetic
-from autopilot.modes import MavSeverity
+from autopilot.flight.core import AutopilotCore, OffboardTarget
+from autopilot.flight.modes import MavSeverity
+from autopilot.model.frames import GeoPoint, ned_from_geodetic
 from autopilot.shell.commands import Command, CommandHandler
 from autopilot.shell.endpoints import Address, Endpoint, Peer
 from autopilot.shell.signing import LinkSigning, Rejection, SigningKeyError, SigningManager, SigningStats

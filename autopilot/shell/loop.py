@@ -31,11 +31,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from autopilot.core import AutopilotCore, MissionItemReached, ModeChanged, StatusText
-from autopilot.hil import HilActuatorControls, SimFrame
+from autopilot.flight.core import AutopilotCore, MissionItemReached, ModeChanged, StatusText
+from autopilot.flight.modes import CommandResult, FlightMode, MavSeverity
+from autopilot.hil.records import HilActuatorControls, SimFrame
 from autopilot.mission.items import MissionItem
-from autopilot.modes import CommandResult, FlightMode, MavSeverity
-from autopilot.params import ParamStore
+from autopilot.model.params import ParamStore
 from autopilot.shell.commands import CommandHandler
 from autopilot.shell.endpoints import Endpoint, SerialEndpoint, UdpOutEndpoint, UdpServerEndpoint
 from autopilot.shell.gcs import GcsDispatcher, GcsHub

@@ -101,7 +101,7 @@ DEFAULT_REREQUEST_HOLDOFF_S: Final = 0.05
 
 
 class SetCurrentVerdict(Protocol):
-    """What ``on_set_current`` may return instead of a bool (e.g. autopilot.modes.CommandResult)."""
+    """What ``on_set_current`` may return instead of a bool (e.g. autopilot.flight.modes.CommandResult)."""
 
     @property
     def accepted(self) -> bool: ...

@@ -20,7 +20,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from autopilot.params import ParamError, ParamStore
+from autopilot.model.params import ParamError, ParamStore
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,6 @@
 """The MAVLink parameter protocol, vehicle side, and a MAVLink FTP refusal (MAVLINK_REQUIREMENTS.md §0.4, §5).
 
-:class:`ParamProtocol` serves a :class:`autopilot.params.ParamStore` with no sockets and no clock of
+:class:`ParamProtocol` serves a :class:`autopilot.model.params.ParamStore` with no sockets and no clock of
 its own (wall-clock ``now_s`` passed in, as :mod:`autopilot.shell.mission_protocol`); it returns
 ``(peer | BROADCAST, message)`` pairs for the shell to send.
 
@@ -39,7 +39,7 @@ from typing import Any, Final
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.params import ParamError, ParamStore
+from autopilot.model.params import ParamError, ParamStore
 from autopilot.shell.mission_protocol import (
     BROADCAST,
     MAV_SEVERITY_WARNING,
@@ -109,7 +109,7 @@ def decode_param_id(raw: str | bytes | bytearray) -> str:
 def decode_param_value(value: float, param_type: int) -> float:
     """The number a PARAM_SET carries: REAL32 (or 0/REAL64) as is, integer types decoded bytewise.
 
-    Raises :class:`autopilot.params.ParamError` for the 64-bit integer types and unknown types.
+    Raises :class:`autopilot.model.params.ParamError` for the 64-bit integer types and unknown types.
     """
     if param_type in (0, MAV_PARAM_TYPE_REAL32, _MAV_PARAM_TYPE_REAL64):
         return float(value)

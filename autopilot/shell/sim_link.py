@@ -17,7 +17,7 @@ learns where the autopilot is (PX4 does the same). A simulator quiet for longer 
 STATUSTEXT and a log line) with how long it has been quiet, again every ``report_interval_s``, and once
 more when frames resume.
 
-The per-frame path uses :mod:`autopilot.hil_codec` (no pymavlink) and a connected UDP socket: one
+The per-frame path uses :mod:`autopilot.hil.codec` (no pymavlink) and a connected UDP socket: one
 ``recv`` and one ``send`` per frame.
 """
 
@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.hil import FLAG_LOCKSTEP, HilActuatorControls, HilGps, SimFrame
-from autopilot.hil_codec import DecodeStats, decode_frame, encode_hil_actuator_controls
+from autopilot.hil.codec import DecodeStats, decode_frame, encode_hil_actuator_controls
+from autopilot.hil.records import FLAG_LOCKSTEP, HilActuatorControls, HilGps, SimFrame
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +70,7 @@ class SimLinkStats:
 class SimLink:
     """The autopilot's end of the lockstep link; owned and driven by the loop (one thread).
 
-    ``step`` is :meth:`autopilot.core.AutopilotCore.step`. ``now`` arguments are wall-clock seconds
+    ``step`` is :meth:`autopilot.flight.core.AutopilotCore.step`. ``now`` arguments are wall-clock seconds
     (``time.monotonic()``), used only for the hello heartbeat and stall detection.
     """
 

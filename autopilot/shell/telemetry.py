@@ -1,7 +1,7 @@
 """What the vehicle tells ground stations: the MAVLink messages and their wall-clock stream rates.
 
 :class:`MessageFactory` builds each message from a :class:`Snapshot` (the flight core's
-:class:`~autopilot.core.VehicleStatus` plus what only the shell knows: the last HIL_GPS, whether the
+:class:`~autopilot.flight.core.VehicleStatus` plus what only the shell knows: the last HIL_GPS, whether the
 simulator link is alive, link error counters). SI units inside, MAVLink units (degE7, mm, cm/s, cdeg)
 only here. Every ``time_boot_ms``/``time_usec`` is simulated time: the last frame's ``time_usec``
 (ARCHITECTURE.md, Time).
@@ -31,12 +31,12 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.frames import euler_from_quat, ned_from_geodetic
-from autopilot.hil import HilGps
-from autopilot.modes import FlightMode, MissionState, px4_custom_mode
+from autopilot.flight.modes import FlightMode, MissionState, px4_custom_mode
+from autopilot.hil.records import HilGps
+from autopilot.model.frames import euler_from_quat, ned_from_geodetic
 
 if TYPE_CHECKING:
-    from autopilot.core import VehicleStatus
+    from autopilot.flight.core import VehicleStatus
 
 m2 = mavlink2
 

@@ -1,7 +1,7 @@
 """The paper's experiments, flown in-process on the 6-DOF plant (``python -m sitl paper --out DIR``).
 
 - :mod:`.flight`: one experiment flight (a trajectory, a controller, a parameter set, wind) through the
-  in-process runner (:mod:`sitl.runner`) with :class:`autopilot.follower.TrajectoryFollower`, recorded as arrays;
+  in-process runner (:mod:`sitl.runner`) with :class:`autopilot.flight.follower.TrajectoryFollower`, recorded as arrays;
 - :mod:`.metrics`: tracking and estimation figures of merit (RMS and maximum position error, steady altitude
   error, wind-estimate error and settling time);
 - :mod:`.figures`: the paper-style PNG figures (matplotlib, Agg backend);

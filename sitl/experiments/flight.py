@@ -2,7 +2,7 @@
 
 The vehicle starts in hover at the trajectory's start (position and yaw of ``trajectory.sample(0)``, rotors at
 the hover speed, at rest), as the paper's simulations do; there is no take-off. The autopilot is
-:class:`autopilot.follower.TrajectoryFollower` (state estimate from the frame, optional wind estimator,
+:class:`autopilot.flight.follower.TrajectoryFollower` (state estimate from the frame, optional wind estimator,
 controller, mixer), flown by :class:`sitl.runner.Runner` through the same MAVLink frames as the UDP path, with
 the plant's motor lag and limits on; sensor noise is off unless ``noise`` is True.
 """
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.follower import FollowerStep, TrajectoryFollower
-from autopilot.param_table import make_param_store
-from autopilot.trajectory import Trajectory
-from autopilot.vehicle import Airframe
+from autopilot.flight.follower import FollowerStep, TrajectoryFollower
+from autopilot.flight.param_table import make_param_store
+from autopilot.guidance.trajectory import Trajectory
+from autopilot.model.vehicle import Airframe
 from sitl.experiments.metrics import altitude_errors_m, mean_over_last, position_errors_m, rms
-from sitl.plant import PlantConfig, WindConfig
+from sitl.physics.plant import PlantConfig, WindConfig
 from sitl.runner import FrameRecord, Runner
 
 FRAME_RATE_HZ = 500.0
@@ -28,7 +28,7 @@ FRAME_RATE_HZ = 500.0
 
 @dataclass(frozen=True)
 class FlightSpec:
-    """What to fly. ``params`` override the defaults of :func:`autopilot.param_table.make_param_store`."""
+    """What to fly. ``params`` override the defaults of :func:`autopilot.flight.param_table.make_param_store`."""
 
     name: str
     trajectory: Trajectory

@@ -43,14 +43,20 @@ from typing import Any
 import numpy as np
 
 from autopilot.control.base import NominalModel
-from autopilot.param_table import make_param_store
-from autopilot.trajectory import CubicTrajectory, Helix, PaperWaypointTrajectory, Trajectory, TrajectorySequence
-from autopilot.trajectory.hold import Hold
-from autopilot.vehicle import Airframe, AirframeError, load_airframe
+from autopilot.flight.param_table import make_param_store
+from autopilot.guidance.trajectory import (
+    CubicTrajectory,
+    Helix,
+    PaperWaypointTrajectory,
+    Trajectory,
+    TrajectorySequence,
+)
+from autopilot.guidance.trajectory.hold import Hold
+from autopilot.model.vehicle import Airframe, AirframeError, load_airframe
 from sitl.experiments import figures
 from sitl.experiments.flight import Flight, FlightSpec, fly
 from sitl.experiments.metrics import WIND_REL_ERR_THRESHOLD, mean_over_last, settling_time_s, wind_relative_errors
-from sitl.plant import WindConfig
+from sitl.physics.plant import WindConfig
 
 log = logging.getLogger("sitl.experiments.paper")
 

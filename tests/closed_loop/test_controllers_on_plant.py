@@ -1,4 +1,4 @@
-"""The controllers flown in-process on the real plant (sitl.plant) through the runner's MAVLink frames.
+"""The controllers flown in-process on the real plant (sitl.physics.plant) through the runner's MAVLink frames.
 
 Every flight starts in hover (rotors at the hover speed) at 3 m altitude, yaw as stated, sensor noise on
 (seeded) unless stated, motor lag and limits on, 1 kHz physics, 500 Hz control.
@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 from autopilot.control import CONTROLLER_NAMES
-from autopilot.follower import FollowerStep, TrajectoryFollower
-from autopilot.frames import euler_from_quat
-from autopilot.param_table import make_param_store
-from autopilot.trajectory import Hold
-from autopilot.vehicle import Airframe
+from autopilot.flight.follower import FollowerStep, TrajectoryFollower
+from autopilot.flight.param_table import make_param_store
+from autopilot.guidance.trajectory import Hold
+from autopilot.model.frames import euler_from_quat
+from autopilot.model.vehicle import Airframe
 from sitl.experiments.metrics import settling_time_s, wind_relative_errors
-from sitl.plant import PlantConfig, WindConfig
+from sitl.physics.plant import PlantConfig, WindConfig
 from sitl.runner import FrameRecord, Runner, RunResult
 
 START = (0.0, 0.0, -3.0)

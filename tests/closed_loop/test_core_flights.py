@@ -1,4 +1,4 @@
-"""The flight core flown in-process against the plant (sitl.plant) through the real lockstep frames
+"""The flight core flown in-process against the plant (sitl.physics.plant) through the real lockstep frames
 (sitl.hil_frames): takeoff and hold, a mission to the end with auto-disarm, RTL, land, arming rules, reset."""
 
 from __future__ import annotations
@@ -10,16 +10,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from autopilot.core import AutopilotCore, Event, MissionItemReached, ModeChanged, StatusText, VehicleStatus
-from autopilot.frames import DEFAULT_HOME, geodetic_from_ned
-from autopilot.hil import SimFrame
+from autopilot.flight.core import AutopilotCore, Event, MissionItemReached, ModeChanged, StatusText, VehicleStatus
+from autopilot.flight.modes import FlightMode, MavLandedState, MavResult
+from autopilot.flight.param_table import make_param_store
+from autopilot.hil.records import SimFrame
 from autopilot.mission.items import MavCmd, MavFrame, MissionItem, MissionState, deg_to_e7
-from autopilot.modes import FlightMode, MavLandedState, MavResult
-from autopilot.param_table import make_param_store
-from autopilot.params import ParamStore
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import DEFAULT_HOME, geodetic_from_ned
+from autopilot.model.params import ParamStore
+from autopilot.model.vehicle import Airframe
 from sitl.hil_frames import build_frame
-from sitl.plant import Plant, PlantConfig
+from sitl.physics.plant import Plant, PlantConfig
 
 FRAME_USEC = 2000
 """500 Hz frames, the autopilot's default."""
@@ -278,7 +278,7 @@ def test_simulator_reset_reinitialises_flight_state_and_keeps_mission(airframe: 
 
 
 def test_offboard_velocity_then_stream_loss_holds(airframe: Airframe) -> None:
-    from autopilot.core import OffboardTarget
+    from autopilot.flight.core import OffboardTarget
 
     f = Flight(airframe)
     f.arm_when_ready()
@@ -324,7 +324,7 @@ def test_mission_mode_set_before_arming_and_a_speed_change_item(airframe: Airfra
 
 
 def test_touchdown_is_detected_in_any_mode(airframe: Airframe) -> None:
-    from autopilot.core import OffboardTarget
+    from autopilot.flight.core import OffboardTarget
 
     # GIVEN a hover in OFFBOARD, WHEN the setpoint is put below the ground, THEN it lands and disarms itself
     f = Flight(airframe)
@@ -341,7 +341,7 @@ def test_touchdown_is_detected_in_any_mode(airframe: Airframe) -> None:
 
 
 def test_wind_estimate_fed_to_the_controller_cancels_a_steady_wind(airframe: Airframe) -> None:
-    from sitl.wind import WindConfig
+    from sitl.physics.wind import WindConfig
 
     errors = {}
     for we_type in (0, 1):  # none, the drag observer
@@ -361,7 +361,7 @@ def test_wind_estimate_fed_to_the_controller_cancels_a_steady_wind(airframe: Air
 
 def test_a_plan_the_generators_refuse_is_reported_and_the_vehicle_holds(airframe: Airframe,
                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    from autopilot.trajectory import TrajectoryError
+    from autopilot.guidance.trajectory import TrajectoryError
 
     f = Flight(airframe)
     f.arm_when_ready()

@@ -10,17 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core import AutopilotCore
-from autopilot.frames import DEFAULT_HOME, geodetic_from_ned
+from autopilot.flight.core import AutopilotCore
+from autopilot.flight.modes import FlightMode
+from autopilot.flight.param_table import make_param_store
+from autopilot.flight.script import ScriptedStart, load_script
 from autopilot.mission.items import MissionState
 from autopilot.mission.plan_file import load_plan
-from autopilot.modes import FlightMode
-from autopilot.param_table import make_param_store
-from autopilot.script import ScriptedStart, load_script
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import DEFAULT_HOME, geodetic_from_ned
+from autopilot.model.vehicle import Airframe
 from sitl.hil_frames import build_frame
-from sitl.plant import Plant, PlantConfig
-from sitl.wind import WindConfig
+from sitl.physics.plant import Plant, PlantConfig
+from sitl.physics.wind import WindConfig
 
 FRAME_USEC = 2000
 

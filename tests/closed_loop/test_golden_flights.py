@@ -14,7 +14,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from autopilot.vehicle import Airframe  # noqa: E402
+from autopilot.model.vehicle import Airframe  # noqa: E402
 from tests.golden.flights import DIGESTS, FLIGHTS, digest  # noqa: E402
 
 

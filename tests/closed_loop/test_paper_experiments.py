@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from autopilot.vehicle import Airframe
+from autopilot.model.vehicle import Airframe
 from sitl.experiments.paper import (
     PINNED_KEYS,
     PaperSetup,

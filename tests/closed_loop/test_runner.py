@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.follower import TrajectoryFollower
-from autopilot.hil import FIELDS_RESET, HilActuatorControls, SimFrame
-from autopilot.param_table import make_param_store
-from autopilot.trajectory import Hold
-from autopilot.vehicle import Airframe
+from autopilot.flight.follower import TrajectoryFollower
+from autopilot.flight.param_table import make_param_store
+from autopilot.guidance.trajectory import Hold
+from autopilot.hil.records import FIELDS_RESET, HilActuatorControls, SimFrame
+from autopilot.model.vehicle import Airframe
 from sitl.framelog import COLUMNS, HEADER, read_framelog
 from sitl.hil_frames import build_frame
-from sitl.plant import PlantConfig
+from sitl.physics.plant import PlantConfig
 from sitl.runner import FrameRecord, Runner, RunnerError, run_in_process
 
 HOVER_AT = (0.0, 0.0, -2.0)

@@ -20,15 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.follower import TrajectoryFollower
-from autopilot.frames import DEFAULT_HOME, geodetic_from_ned
-from autopilot.param_table import make_param_store
-from autopilot.vehicle import Airframe, load_airframe
+from autopilot.flight.follower import TrajectoryFollower
+from autopilot.flight.param_table import make_param_store
+from autopilot.model.frames import DEFAULT_HOME, geodetic_from_ned
+from autopilot.model.vehicle import Airframe, load_airframe
 from sitl.experiments.flight import FRAME_RATE_HZ, start_config
 from sitl.experiments.paper import WRONG_PARAMS, PaperSetup
-from sitl.plant import PlantConfig
+from sitl.physics.plant import PlantConfig
+from sitl.physics.wind import WindConfig
 from sitl.runner import Runner, run_in_process
-from sitl.wind import WindConfig
 
 DIGESTS = Path(__file__).with_name("digests.json")
 

@@ -38,9 +38,9 @@ retry_s = 5.0
 
 
 def test_udp_lockstep_flight_log_equals_in_process(tmp_path: Path) -> None:
-    from autopilot.frames import DEFAULT_HOME
-    from autopilot.vehicle import load_airframe
-    from sitl.plant import PlantConfig, WindConfig
+    from autopilot.model.frames import DEFAULT_HOME
+    from autopilot.model.vehicle import load_airframe
+    from sitl.physics.plant import PlantConfig, WindConfig
 
     mission, script = tmp_path / "m.waypoints", tmp_path / "s.toml"
     mission.write_text(MISSION)

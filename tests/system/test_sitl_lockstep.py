@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.hil import FIELDS_RESET
+from autopilot.hil.records import FIELDS_RESET
 
 pytestmark = pytest.mark.system
 

@@ -92,7 +92,7 @@ def test_dependency_rules(mod: str, path: Path) -> None:
             problems.append(f"the plant imports the autopilot's I/O shell ({imp})")
         if not is_shell(mod) and any(_is(imp, bad) for bad in IMPURE_MODULES):
             problems.append(f"pure module imports {imp} (sockets, clocks, threads and processes live in the shell)")
-        if top == "autopilot" and _is(imp, "pymavlink") and not (is_shell(mod) or mod == "autopilot.hil_codec"):
+        if top == "autopilot" and _is(imp, "pymavlink") and not (is_shell(mod) or mod == "autopilot.hil.codec"):
             problems.append(f"pymavlink ({imp}) outside the autopilot's MAVLink edge")
     assert not problems, f"{mod}: " + "; ".join(sorted(problems))
 

@@ -16,10 +16,10 @@ from autopilot.control.adaptive import (
     step_neutral_rate_weights,
 )
 from autopilot.control.feedback_linearization import FeedbackLinearizationController
-from autopilot.frames import GRAVITY_M_S2
-from autopilot.params import ParamStore
-from autopilot.types import Saturation, TrajectoryPoint, VehicleState
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import GRAVITY_M_S2
+from autopilot.model.params import ParamStore
+from autopilot.model.types import Saturation, TrajectoryPoint, VehicleState
+from autopilot.model.vehicle import Airframe
 
 PAPER_WRONG = {"NOM_MASS": 0.05, "NOM_IYY": 0.00015, "NOM_IXX": 0.000332, "NOM_IZZ": 0.0002728}
 HOVER = TrajectoryPoint(pos_ned_m=(0.0, 0.0, -10.0))
@@ -112,7 +112,7 @@ def test_mass_estimate_moves_the_right_way(nom_mass: float, down_m: float, direc
     (+0.15, -1.0),     # past it and still accelerating away: less inertia than assumed
 ])
 def test_roll_inertia_estimate_moves_the_right_way(roll_rad: float, direction: float) -> None:
-    from autopilot.frames import quat_from_euler
+    from autopilot.model.frames import quat_from_euler
     c = AdaptiveController(params(ADP_GAM_M=1e12, ADP_GAM_MR=1e12))
     sp = TrajectoryPoint(pos_ned_m=(0.0, 0.1, -10.0))            # east error: desired roll ~ +0.06 rad
     ixx0 = c.alpha_hat[1]
@@ -149,7 +149,7 @@ def test_projection_keeps_alpha_hat_physical() -> None:
     seen_lo = [False] * 5
     seen_hi = [False] * 5
     for k in range(400):
-        from autopilot.frames import quat_from_euler
+        from autopilot.model.frames import quat_from_euler
         st = VehicleState(time_s=k * 0.002, pos_ned_m=tuple(rng.normal(0, 2.0, 3)),  # type: ignore[arg-type]
                           vel_ned_m_s=tuple(rng.normal(0, 2.0, 3)),  # type: ignore[arg-type]
                           q_ned_frd=quat_from_euler(*rng.normal(0, 0.3, 3)),

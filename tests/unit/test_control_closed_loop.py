@@ -12,10 +12,10 @@ import pytest
 from test_control_sim import FlightLog, fly, hover_sim
 
 from autopilot.control import CONTROLLER_NAMES, PARAMS, make_controller
-from autopilot.frames import euler_from_quat
-from autopilot.params import ParamStore
-from autopilot.types import TrajectoryPoint
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import euler_from_quat
+from autopilot.model.params import ParamStore
+from autopilot.model.types import TrajectoryPoint
+from autopilot.model.vehicle import Airframe
 
 START = (0.0, 0.0, -10.0)
 

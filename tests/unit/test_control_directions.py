@@ -7,10 +7,10 @@ import math
 import pytest
 
 from autopilot.control import CONTROLLER_NAMES, PARAMS, Controller, ControllerError, make_controller
-from autopilot.frames import GRAVITY_M_S2, quat_from_euler
-from autopilot.params import ParamStore
-from autopilot.types import TrajectoryPoint, VehicleState
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import GRAVITY_M_S2, quat_from_euler
+from autopilot.model.params import ParamStore
+from autopilot.model.types import TrajectoryPoint, VehicleState
+from autopilot.model.vehicle import Airframe
 
 DT = 0.002
 HOVER_POS = (0.0, 0.0, -10.0)

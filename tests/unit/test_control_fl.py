@@ -15,15 +15,15 @@ from autopilot.control.feedback_linearization import (
     inverse_dynamics_law,
     tilt_feedforward,
 )
-from autopilot.frames import (
+from autopilot.model.frames import (
     GRAVITY_M_S2,
     euler_from_quat,
     euler_rates_from_body_rates,
     quat_from_euler,
     rotate_frd_to_ned,
 )
-from autopilot.params import ParamStore
-from autopilot.types import TrajectoryPoint, VehicleState
+from autopilot.model.params import ParamStore
+from autopilot.model.types import TrajectoryPoint, VehicleState
 
 G = GRAVITY_M_S2
 

@@ -9,9 +9,9 @@ import pytest
 
 from autopilot.control import PARAMS
 from autopilot.control.geometric import GeometricController
-from autopilot.frames import GRAVITY_M_S2, rotation_matrix_to_quat
-from autopilot.params import ParamStore
-from autopilot.types import TrajectoryPoint, VehicleState
+from autopilot.model.frames import GRAVITY_M_S2, rotation_matrix_to_quat
+from autopilot.model.params import ParamStore
+from autopilot.model.types import TrajectoryPoint, VehicleState
 
 G = GRAVITY_M_S2
 

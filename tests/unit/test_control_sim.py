@@ -18,10 +18,17 @@ from dataclasses import dataclass, field
 import pytest
 
 from autopilot.control.base import Controller
-from autopilot.frames import GRAVITY_M_S2, Vec3, quat_from_euler, quat_normalize, rotate_frd_to_ned, rotate_ned_to_frd
-from autopilot.mixer import Mixer
-from autopilot.types import NO_SATURATION, MixerOutput, Saturation, TrajectoryPoint, VehicleState, Wrench
-from autopilot.vehicle import Airframe, load_airframe
+from autopilot.control.mixer import Mixer
+from autopilot.model.frames import (
+    GRAVITY_M_S2,
+    Vec3,
+    quat_from_euler,
+    quat_normalize,
+    rotate_frd_to_ned,
+    rotate_ned_to_frd,
+)
+from autopilot.model.types import NO_SATURATION, MixerOutput, Saturation, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.vehicle import Airframe, load_airframe
 
 CONTROL_DT_S = 0.002
 AIR_DENSITY = 1.225

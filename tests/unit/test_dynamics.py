@@ -1,4 +1,4 @@
-"""Rigid-body dynamics: RK4 stages, conservation laws, torque signs, motor lag, drag (sitl.dynamics)."""
+"""Rigid-body dynamics: RK4 stages, conservation laws, torque signs, motor lag, drag (sitl.physics.dynamics)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import quat_from_euler
-from autopilot.vehicle import Airframe
-from sitl.dynamics import (
+from autopilot.model.frames import quat_from_euler
+from autopilot.model.vehicle import Airframe
+from sitl.physics.dynamics import (
     BodyState,
     DynamicsParams,
     MotorSpeeds,
@@ -191,7 +191,7 @@ def test_spin_up_reaction_turns_the_body_against_the_rotor(airframe: Airframe) -
 
 # ---- each motor's torque --------------------------------------------------------------------------
 
-# Motor order and spin from autopilot/airframes/quad_x_paper.toml: thrust up at (x, y) gives roll torque
+# Motor order and spin from autopilot/model/airframes/quad_x_paper.toml: thrust up at (x, y) gives roll torque
 # -y T and pitch torque +x T; a CCW rotor's drag torque is +z (yaw clockwise from above).
 EXPECTED_SIGNS = {
     0: (-1, +1, +1),  # front right, CCW

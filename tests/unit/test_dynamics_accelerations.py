@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.frames import quat_from_euler, rotate_ned_to_frd
-from autopilot.vehicle import Airframe, load_airframe
-from sitl.dynamics import DynamicsParams, QuadDynamics
+from autopilot.model.frames import quat_from_euler, rotate_ned_to_frd
+from autopilot.model.vehicle import Airframe, load_airframe
+from sitl.physics.dynamics import DynamicsParams, QuadDynamics
 
 
 @pytest.fixture(scope="module")

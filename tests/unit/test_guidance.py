@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from autopilot.frames import Vec3, quat_from_euler
-from autopilot.guidance import (
+from autopilot.flight.param_table import make_param_store
+from autopilot.guidance.planner import (
     BrakeTrajectory,
     DescentTrajectory,
     Guidance,
@@ -15,8 +15,8 @@ from autopilot.guidance import (
     Phase,
     line_limit,
 )
-from autopilot.param_table import make_param_store
-from autopilot.types import TrajectoryPoint, VehicleState
+from autopilot.model.frames import Vec3, quat_from_euler
+from autopilot.model.types import TrajectoryPoint, VehicleState
 
 LIMITS = GuidanceLimits(cruise_xy_m_s=2.0, max_xy_m_s=5.0, up_m_s=1.5, down_m_s=1.0, acc_hor_m_s2=2.0,
                         acc_up_m_s2=2.0, acc_down_m_s2=1.5, land_speed_m_s=0.5, land_alt2_m=2.0,

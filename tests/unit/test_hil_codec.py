@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot import hil_codec
-from autopilot.hil import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame
-from autopilot.hil_codec import DecodeStats, HilCodecError, decode, encode
+from autopilot.hil import codec as hil_codec
+from autopilot.hil.codec import DecodeStats, HilCodecError, decode, encode
+from autopilot.hil.records import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame
 
 MESSAGES: list[tuple[type, Any]] = [
     (HilSensor, mavlink2.MAVLink_hil_sensor_message),

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot import hil_codec
-from autopilot.frames import DEFAULT_HOME, GRAVITY_M_S2, GeoPoint, geodetic_from_ned, quat_from_euler
-from autopilot.hil import (
+from autopilot.hil import codec as hil_codec
+from autopilot.hil.codec import decode, encode
+from autopilot.hil.records import (
     FIELDS_ACCEL,
     FIELDS_BARO,
     FIELDS_GYRO,
@@ -19,11 +19,11 @@ from autopilot.hil import (
     HilSensor,
     HilStateQuaternion,
 )
-from autopilot.hil_codec import decode, encode
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import DEFAULT_HOME, GRAVITY_M_S2, GeoPoint, geodetic_from_ned, quat_from_euler
+from autopilot.model.vehicle import Airframe
 from sitl.hil_frames import FIELDS_UPDATED, UINT16_UNKNOWN, build_frame, sensor_values, state_values
-from sitl.plant import Plant, PlantConfig, PlantState, WindConfig
-from sitl.sensors import GpsReading, SensorReadings
+from sitl.physics.plant import Plant, PlantConfig, PlantState, WindConfig
+from sitl.physics.sensors import GpsReading, SensorReadings
 
 HOME = GeoPoint(47.397742, 8.545594, 488.0)
 

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.mixer import PARAMS, Mixer, MixerError
-from autopilot.params import ParamStore
-from autopilot.types import Wrench
-from autopilot.vehicle import Airframe
+from autopilot.control.mixer import PARAMS, Mixer, MixerError
+from autopilot.model.params import ParamStore
+from autopilot.model.types import Wrench
+from autopilot.model.vehicle import Airframe
 
 
 @pytest.fixture

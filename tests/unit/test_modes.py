@@ -7,7 +7,7 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.modes import (
+from autopilot.flight.modes import (
     CommandResult,
     FlightMode,
     MavLandedState,

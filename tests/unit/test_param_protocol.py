@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.params import ParamSpec, ParamStore
+from autopilot.model.params import ParamSpec, ParamStore
 from autopilot.shell.param_protocol import (
     BROADCAST,
     FTP_ERR_FILE_NOT_FOUND,

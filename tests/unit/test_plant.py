@@ -1,4 +1,4 @@
-"""The plant as a whole: hover, free fall, ground contact, torque signs, wind, determinism (sitl.plant)."""
+"""The plant as a whole: hover, free fall, ground contact, torque signs, wind, determinism (sitl.physics.plant)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import GRAVITY_M_S2, euler_from_quat
-from autopilot.vehicle import Airframe
-from sitl.plant import Gust, Plant, PlantConfig, PlantState, SensorReadings, WindConfig
+from autopilot.model.frames import GRAVITY_M_S2, euler_from_quat
+from autopilot.model.vehicle import Airframe
+from sitl.physics.plant import Gust, Plant, PlantConfig, PlantState, SensorReadings, WindConfig
 
 FRAME_USEC = 2000  # 500 Hz lockstep frames, two 1 kHz physics steps each
 

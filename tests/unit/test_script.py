@@ -7,12 +7,12 @@ from typing import Any, cast
 
 import pytest
 
-from autopilot.core import AutopilotCore
-from autopilot.hil import FIELDS_RESET, HilSensor, HilStateQuaternion, SimFrame
+from autopilot.flight.core import AutopilotCore
+from autopilot.flight.modes import CommandResult, FlightMode
+from autopilot.flight.param_table import make_param_store
+from autopilot.flight.script import ScriptedStart, ScriptError, apply, load_script, parse_script
+from autopilot.hil.records import FIELDS_RESET, HilSensor, HilStateQuaternion, SimFrame
 from autopilot.mission.items import MavCmd, MavFrame, MissionItem
-from autopilot.modes import CommandResult, FlightMode
-from autopilot.param_table import make_param_store
-from autopilot.script import ScriptedStart, ScriptError, apply, load_script, parse_script
 
 SCRIPT = """
 [[command]]

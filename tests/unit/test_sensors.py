@@ -1,4 +1,5 @@
-"""Sensors: exact values without noise, noise statistics, bias random walk, GPS rate and latency (sitl.sensors)."""
+"""Sensors: exact values without noise, noise statistics, bias random walk, GPS rate and latency
+(sitl.physics.sensors)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import DEFAULT_HOME, GRAVITY_M_S2, geodetic_from_ned, quat_from_euler, rotate_ned_to_frd
-from autopilot.vehicle import Airframe, SensorSpec
-from sitl.plant import Plant, PlantConfig
-from sitl.sensors import SensorModel, isa_altitude_m, isa_pressure_hpa, isa_temperature_k
+from autopilot.model.frames import DEFAULT_HOME, GRAVITY_M_S2, geodetic_from_ned, quat_from_euler, rotate_ned_to_frd
+from autopilot.model.vehicle import Airframe, SensorSpec
+from sitl.physics.plant import Plant, PlantConfig
+from sitl.physics.sensors import SensorModel, isa_altitude_m, isa_pressure_hpa, isa_temperature_k
 
 MAG_NED = (0.21, 0.015, 0.43)
 LEVEL = (1.0, 0.0, 0.0, 0.0)

@@ -6,7 +6,6 @@ import math
 
 import pytest
 
-from autopilot.frames import DEFAULT_HOME, GeoPoint, Vec3, geodetic_from_ned
 from autopilot.mission.items import MavCmd, MavFrame, MissionItem, MissionState, deg_to_e7
 from autopilot.mission.sequencer import (
     Climb,
@@ -21,6 +20,7 @@ from autopilot.mission.sequencer import (
     SpeedChange,
     SpeedKind,
 )
+from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Vec3, geodetic_from_ned
 
 HOME = DEFAULT_HOME
 ORIGIN = DEFAULT_HOME

@@ -1,4 +1,5 @@
-"""Corner-aware minimum snap (autopilot.trajectory.corners): the path keeps within its bound of the polyline through
+"""Corner-aware minimum snap (autopilot.guidance.trajectory.corners): the path keeps within its bound of the polyline
+through
 the waypoints at every speed, within the limits, continuous to snap except at stops, and faster than the plain
 min-snap on the missions people fly (squares, a survey, a figure-eight); the constrained banded solver."""
 
@@ -9,10 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import wrap_pi
-from autopilot.trajectory import MinSnapTrajectory, TrajectoryError, plan_through
-from autopilot.trajectory.base import _DERIV
-from autopilot.trajectory.snap import solve_min_snap_constrained
+from autopilot.guidance.trajectory import MinSnapTrajectory, TrajectoryError, plan_through
+from autopilot.guidance.trajectory.base import _DERIV
+from autopilot.guidance.trajectory.snap import solve_min_snap_constrained
+from autopilot.model.frames import wrap_pi
 
 Pt = tuple[float, float, float]
 

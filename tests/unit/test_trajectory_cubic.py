@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.trajectory import CubicTrajectory, PaperWaypointTrajectory, TrajectoryError, cubic_duration_s
+from autopilot.guidance.trajectory import CubicTrajectory, PaperWaypointTrajectory, TrajectoryError, cubic_duration_s
 
 POINTS = [(0.0, 0.0, 0.0), (2.0, 0.0, -1.0), (2.0, 3.0, -1.0), (0.5, 3.0, -2.0), (0.5, 2.8, -2.0)]
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import wrap_pi
-from autopilot.trajectory import Helix, TrajectoryError
+from autopilot.guidance.trajectory import Helix, TrajectoryError
+from autopilot.model.frames import wrap_pi
 
 CENTER = (1.0, -2.0, -3.0)
 

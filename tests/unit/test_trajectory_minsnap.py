@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.frames import wrap_pi
-from autopilot.trajectory import MinSnapTrajectory, TrajectoryError, point_to_point, solve_min_snap
-from autopilot.trajectory.base import _DERIV
+from autopilot.guidance.trajectory import MinSnapTrajectory, TrajectoryError, point_to_point, solve_min_snap
+from autopilot.guidance.trajectory.base import _DERIV
+from autopilot.model.frames import wrap_pi
 
 
 def random_waypoints(rng: np.random.Generator, count: int) -> list[tuple[float, float, float]]:

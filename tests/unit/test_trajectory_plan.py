@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from autopilot.trajectory import (
+from autopilot.guidance.trajectory import (
     Hold,
     MinSnapTrajectory,
     PaperWaypointTrajectory,

@@ -9,8 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from autopilot.frames import wrap_pi
-from autopilot.trajectory import (
+from autopilot.guidance.trajectory import (
     CubicTrajectory,
     Helix,
     MinSnapTrajectory,
@@ -20,7 +19,8 @@ from autopilot.trajectory import (
     plan_through,
     point_to_point,
 )
-from autopilot.types import TrajectoryPoint
+from autopilot.model.frames import wrap_pi
+from autopilot.model.types import TrajectoryPoint
 
 POINTS = [(0.0, 0.0, 0.0), (1.0, 0.5, -1.0), (2.0, -0.5, -1.5), (1.5, -1.5, -1.0), (0.0, -1.0, -0.5)]
 YAWS = [0.0, 1.0, 3.0, -3.0, -1.5]

@@ -1,4 +1,4 @@
-"""autopilot.types.fast_init: the faster __init__ of the per-frame records keeps them frozen dataclasses."""
+"""autopilot.model.types.fast_init: the faster __init__ of the per-frame records keeps them frozen dataclasses."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pickle
 
 import pytest
 
-from autopilot.hil import HilActuatorControls, HilSensor
-from autopilot.types import TrajectoryPoint, VehicleState, fast_init
+from autopilot.hil.records import HilActuatorControls, HilSensor
+from autopilot.model.types import TrajectoryPoint, VehicleState, fast_init
 
 
 def test_records_behave_as_the_dataclass_init_made_them() -> None:

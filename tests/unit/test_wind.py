@@ -1,4 +1,4 @@
-"""Wind: mean, MIL-F-8785C Dryden turbulence statistics, 1-cosine gusts, determinism (sitl.wind)."""
+"""Wind: mean, MIL-F-8785C Dryden turbulence statistics, 1-cosine gusts, determinism (sitl.physics.wind)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sitl.wind import FT_M, Gust, WindConfig, WindModel, dryden_scales
+from sitl.physics.wind import FT_M, Gust, WindConfig, WindModel, dryden_scales
 
 
 def test_constant_wind_is_the_mean_and_draws_nothing() -> None:

@@ -9,6 +9,7 @@ import pytest
 from test_control_sim import fly, hover_sim
 
 from autopilot.control import PARAMS, make_controller
+from autopilot.control.mixer import Mixer
 from autopilot.control.wind_estimator import (
     AIR_DENSITY_KG_M3,
     WIND_ESTIMATOR_NAMES,
@@ -18,11 +19,10 @@ from autopilot.control.wind_estimator import (
     WindEstimator,
     make_wind_estimator,
 )
-from autopilot.frames import GRAVITY_M_S2, quat_from_euler, rotate_frd_to_ned, rotate_ned_to_frd
-from autopilot.mixer import Mixer
-from autopilot.params import ParamStore
-from autopilot.types import MixerOutput, TrajectoryPoint, VehicleState, Wrench
-from autopilot.vehicle import Airframe
+from autopilot.model.frames import GRAVITY_M_S2, quat_from_euler, rotate_frd_to_ned, rotate_ned_to_frd
+from autopilot.model.params import ParamStore
+from autopilot.model.types import MixerOutput, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.vehicle import Airframe
 
 DT = 0.002
 HOVER = TrajectoryPoint(pos_ned_m=(0.0, 0.0, -10.0))

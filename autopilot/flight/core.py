@@ -1,0 +1,1034 @@
+"""The flight core: the whole flight stack stepped once per simulator frame (pure; issue 4, "Flight").
+
+:class:`AutopilotCore` is what the autopilot process (``autopilot.shell``) and the in-process runner
+(``sitl.runner``) drive. It is pure: no sockets, clocks or threads; its time is the last frame's
+``time_usec`` (integer microseconds, converted to seconds once per step). Ground-station commands are
+methods that apply at the last frame's simulated time and return a :class:`~autopilot.flight.modes.CommandResult`.
+
+Per frame, :meth:`AutopilotCore.step` runs, in this order:
+  1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised
+     (disarmed, READY, controller reset), mission and parameters kept, a StatusText event;
+  2. the state estimate from the frame (:func:`autopilot.estimation.truth.state_from_frame`; ground truth);
+  3. parameters re-read when ``ParamStore.version`` changed;
+  4. GPS freshness, home, arming checks, landed-state detection, auto-disarm;
+  5. mode logic and the mission sequencer (:mod:`autopilot.mission.sequencer`), which says what to fly;
+  6. guidance (:mod:`autopilot.guidance.planner`), which turns that into a trajectory, sampled at the current time;
+  7. the selected controller (:func:`autopilot.control.make_controller`) and the mixer
+     (:class:`autopilot.control.mixer.Mixer`), whose saturation is fed back to the controller on the next step;
+  8. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
+     (all zero when disarmed), ``mode`` = 1 (custom mode enabled) | 128 when armed, ``flags`` = 1 (lockstep).
+
+Home and origin: the origin of the NED frame is the first frame's position (the sim starts at home, on the
+ground); home is set at the first valid GPS (a HIL_GPS with fix_type >= 3 within the last second of simulated
+time) and again at arming (PX4). Arming checks: landed, GPS valid, home set (the shell adds "sim link alive").
+
+Landed state (MAV_LANDED_STATE): ON_GROUND while disarmed or armed and idle (motors at MOT_IDLE, no control);
+TAKEOFF from the moment the controller takes over until 80 % of the climb is done; IN_AIR; LANDING while
+guidance descends to land; ON_GROUND again at touchdown, detected in any mode when the setpoint stays more
+than LNDMC_SP_GAP below the vehicle, the thrust is below the nominal weight and the vertical speed below
+LNDMC_Z_VEL_MAX, for LNDMC_TRIG_TIME. Then the motors idle and the vehicle disarms COM_DISARM_LAND later
+(COM_DISARM_PRFLT after an arming without takeoff). After a forced disarm in the air it is IN_AIR until it
+has been still for LNDMC_TRIG_TIME.
+
+Commands follow MAVLINK_REQUIREMENTS.md section 3: duplicates are idempotent (arming twice, a second takeoff
+to the same altitude, land while landing, RTL while returning are ACCEPTED and change nothing); what is valid
+but not allowed now is DENIED (arm in the air, RTL/land-by-mode/reposition on the ground, MISSION without a
+mission); what may pass soon is TEMPORARILY_REJECTED (no frame yet, no GPS, OFFBOARD without setpoints).
+
+Events (:meth:`AutopilotCore.pop_events`) tell the shell what to broadcast: MISSION_ITEM_REACHED,
+STATUSTEXT, and mode changes (the shell sends the next HEARTBEAT at once). Everything else it reports
+comes from the :meth:`AutopilotCore.status` snapshot; the shell diffs ``mission_seq`` to send
+MISSION_CURRENT immediately when it changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
+from autopilot.control.base import Controller
+from autopilot.control.mixer import Mixer
+from autopilot.control.wind_estimator import WindEstimator
+from autopilot.estimation.truth import geodetic_of, origin_of, state_from_frame
+from autopilot.flight.battery import BatteryModel
+from autopilot.flight.modes import CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
+from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
+from autopilot.guidance.trajectory import TrajectoryError
+from autopilot.hil.records import (
+    FLAG_LOCKSTEP,
+    MODE_FLAG_SAFETY_ARMED,
+    HilActuatorControls,
+    HilStateQuaternion,
+    SimFrame,
+)
+from autopilot.mission.items import MissionItem
+from autopilot.mission.sequencer import (
+    Climb,
+    FlyLeg,
+    HoldHere,
+    Land,
+    MissionItemReached,
+    MissionSequencer,
+    NavTarget,
+    ReturnHome,
+    SequencerConfig,
+    SpeedChange,
+    SpeedKind,
+)
+from autopilot.model.frames import (
+    GRAVITY_M_S2,
+    GeoPoint,
+    Quat,
+    Vec3,
+    euler_from_quat,
+    geodetic_from_ned,
+    ned_from_geodetic,
+)
+from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import NO_SATURATION, ZERO3, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.vehicle import Airframe
+
+MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: always set in ``HilActuatorControls.mode`` (and HEARTBEAT.base_mode)."""
+
+
+# ---- records the shell consumes ----------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class OffboardTarget:
+    """An OFFBOARD setpoint (SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, converted by the shell to NED).
+
+    ``pos_ned_m`` (m, NED around the EKF origin = the first frame's position) and/or ``vel_ned_m_s``
+    (m/s, NED); None = not commanded (a type_mask bit set). With both, the velocity is a feed-forward to
+    the position. ``yaw_rad`` None keeps the heading; ``yaw_rate_rad_s`` turns at that rate when no yaw
+    is given. Limits (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_*, MPC_ACC_*) are applied by guidance.
+    """
+
+    pos_ned_m: Vec3 | None = None
+    vel_ned_m_s: Vec3 | None = None
+    yaw_rad: float | None = None
+    yaw_rate_rad_s: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class StatusText:
+    """Broadcast STATUSTEXT(severity, text); severity is a :class:`~autopilot.flight.modes.MavSeverity`."""
+
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True, slots=True)
+class ModeChanged:
+    """The flight mode changed (the shell sends a HEARTBEAT at once)."""
+
+    mode: FlightMode
+
+
+Event = MissionItemReached | StatusText | ModeChanged
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleStatus:
+    """A snapshot of the vehicle for telemetry, taken after the last step (SI units, NED around the origin).
+
+    ``pos_ned_m`` is relative to the EKF origin (the first frame's position; LOCAL_POSITION_NED);
+    ``home_ned_m`` is home in the same frame (HOME_POSITION x, y, z). ``alt_rel_m`` is the altitude above
+    home (0 before home is set). ``landed_state`` is a MAV_LANDED_STATE, ``mission_state`` a
+    MISSION_STATE; ``mission_seq`` is the current item (0 with no mission), ``mission_total`` the count.
+    ``motor_commands`` are the last commands sent (0..1, motor index order; zeros when disarmed).
+    ``setpoint`` is the guidance setpoint the controller followed (None on the ground / disarmed) and
+    ``tracking_error_m`` the distance from it.
+    """
+
+    time_usec: int
+    mode: FlightMode
+    armed: bool
+    landed_state: MavLandedState
+    pos_ned_m: Vec3
+    vel_ned_m_s: Vec3
+    q_ned_frd: Quat
+    rate_frd_rad_s: Vec3
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    alt_rel_m: float
+    heading_rad: float
+    """Yaw in [0, 2 pi): clockwise from north."""
+    home: GeoPoint | None
+    home_ned_m: Vec3 | None
+    gps_ok: bool
+    gps_fix_type: int
+    gps_satellites: int
+    mission_seq: int
+    mission_total: int
+    mission_state: MissionState
+    arming_ok: bool
+    arming_reason: str
+    """Why arming would be refused now ("" when ``arming_ok``)."""
+    battery_voltage_v: float
+    battery_remaining_pct: float
+    battery_current_a: float
+    motor_commands: tuple[float, float, float, float]
+    setpoint: TrajectoryPoint | None
+    tracking_error_m: float
+    controller: str
+    offboard_stream_live: bool
+
+    @property
+    def in_air(self) -> bool:
+        return self.landed_state in (MavLandedState.IN_AIR, MavLandedState.TAKEOFF, MavLandedState.LANDING)
+
+
+# ---- parameters ---------------------------------------------------------------------------------
+
+PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("COM_DISARM_LAND", 2.0, -1.0, 20.0, "s", "Auto-disarm this long after touchdown (-1: never)"),
+    ParamSpec("COM_DISARM_PRFLT", 10.0, -1.0, 60.0, "s", "Auto-disarm when armed this long, no takeoff (-1: never)"),
+    ParamSpec("COM_DL_LOSS_T", 10.0, 1.0, 300.0, "s", "GCS link loss after this long without a GCS heartbeat (shell)"),
+    ParamSpec("NAV_DLL_ACT", 0.0, 0.0, 3.0, "", "GCS link loss action in the air: 0 none, 1 hold, 2 RTL, 3 land"),
+    ParamSpec("COM_OF_LOSS_T", 1.0, 0.1, 60.0, "s", "Offboard setpoint stream lost after this long (shell)"),
+    ParamSpec("COM_OBL_ACT", 0.0, 0.0, 2.0, "", "Offboard loss action: 0 hold, 1 land, 2 RTL"),
+    ParamSpec("LNDMC_Z_VEL_MAX", 0.25, 0.01, 5.0, "m/s", "Touchdown: vertical speed below this"),
+    ParamSpec("LNDMC_SP_GAP", 0.3, 0.05, 5.0, "m", "Touchdown: descent setpoint at least this far below"),
+    ParamSpec("LNDMC_TRIG_TIME", 0.5, 0.0, 10.0, "s", "Touchdown: conditions held this long"),
+    ParamSpec("WE_TYPE", 0.0, 0.0, 2.0, "",
+              "Wind estimate fed to the controller as a disturbance force: 0 none, 1 drag observer, 2 paper (V)"),
+)
+
+GPS_TIMEOUT_USEC = 1_000_000
+"""GPS counts as valid while a HIL_GPS with fix_type >= 3 arrived within this much simulated time."""
+GPS_FIX_3D = 3
+TAKEOFF_DONE_FRACTION = 0.8
+"""Landed state TAKEOFF -> IN_AIR at this fraction of the climb's height above the ground it started from."""
+TAKEOFF_MIN_HEIGHT_M = 0.3
+"""... and at least this height (also the threshold when the climb target is unknown, e.g. OFFBOARD)."""
+ON_GROUND_SPEED_M_S = 0.5
+"""Disarmed and on the ground: IN_AIR once faster than this (it is being carried or thrown). Disarmed in the air,
+it is ON_GROUND again after moving slower than LNDMC_Z_VEL_MAX for LNDMC_TRIG_TIME (a falling vehicle never is)."""
+_WE_NAMES = {1: "drag", 2: "paper"}
+# Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
+_ON_GROUND = MavLandedState.ON_GROUND
+_LS_TAKEOFF = MavLandedState.TAKEOFF
+_IN_AIR = MavLandedState.IN_AIR
+_LANDING = MavLandedState.LANDING
+_MISSION_ACTIVE = MissionState.ACTIVE
+_MISSION_COMPLETE = MissionState.COMPLETE
+_MODE_MISSION = FlightMode.MISSION
+_MODE_TAKEOFF = FlightMode.TAKEOFF
+_DESCEND = Phase.DESCEND
+_NO_WRENCH = Wrench(0.0, ZERO3)
+"""No thrust, no torque (frozen: shared)."""
+_UNUSED_CONTROLS = (0.0,) * 12
+"""HIL_ACTUATOR_CONTROLS.controls[4..15]."""
+
+
+# ---- the core -----------------------------------------------------------------------------------
+
+class AutopilotCore:
+    """The flight stack, stepped once per simulator frame (see the module docstring).
+
+    ``params`` must hold :func:`autopilot.flight.param_table.make_param_store`'s table (every module's PARAMS).
+    ``controller``: one of :data:`autopilot.control.CONTROLLER_NAMES`.
+    """
+
+    def __init__(self, airframe: Airframe, params: ParamStore, controller: str = "fl") -> None:
+        self.airframe = airframe
+        self.params = params
+        self._controller_name = controller
+        self._controller: Controller = make_controller(controller, params, airframe)
+        self._set_adaptation: Callable[[bool], None] | None = getattr(self._controller, "set_adaptation_enabled", None)
+        self._mixer = Mixer(airframe, params)
+        self._guidance = Guidance(GuidanceLimits.from_params(params))
+        self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
+        self._battery = BatteryModel(params)
+        self._wind: WindEstimator | None = None
+        self._wind_type = 0
+        self._params_version = -1
+        self._events: list[Event] = []
+        self._mode = FlightMode.READY
+        self._init_flight_state()
+        self._sync_params()
+
+    # ---- state ----------------------------------------------------------------------------------
+    def _init_flight_state(self) -> None:
+        self._t_us: int | None = None
+        self._now_s = 0.0
+        self._origin: GeoPoint | None = None
+        self._home: GeoPoint | None = None
+        self._home_ned: Vec3 | None = None
+        self._state: VehicleState | None = None
+        self._frame_truth: HilStateQuaternion | None = None
+        """The last frame's ground truth (its geodetic position is converted only when asked for)."""
+        self._last_reply: HilActuatorControls | None = None
+        self._armed = False
+        self._flying = False
+        self._has_flown = False
+        self._landed = MavLandedState.ON_GROUND
+        self._ground_since_s = 0.0
+        self._touchdown_since_s: float | None = None
+        self._takeoff_height_m = TAKEOFF_MIN_HEIGHT_M
+        self._takeoff_ground_down_m = 0.0
+        self._takeoff_target_down_m: float | None = None
+        self._saturation = NO_SATURATION
+        self._applied = _NO_WRENCH
+        self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self._setpoint: TrajectoryPoint | None = None
+        self._last_gps_us: int | None = None
+        self._gps_fix_type = 0
+        self._gps_satellites = 0
+        self._offboard_target: OffboardTarget | None = None
+        self._planned_target_id: int | None = None
+        self._controller.reset()
+        if self._wind is not None:
+            self._wind.reset()
+        self._guidance.clear()
+        self._guidance.reset_speeds()
+        self._battery.reset()
+
+    def _sync_params(self) -> None:
+        p = self.params
+        if p.version == self._params_version:
+            return
+        self._params_version = p.version
+        self._guidance.set_limits(GuidanceLimits.from_params(p))
+        self._sequencer.config = SequencerConfig.from_params(p)
+        self._disarm_land_s = p.get("COM_DISARM_LAND")
+        self._disarm_preflight_s = p.get("COM_DISARM_PRFLT")
+        self._land_vz_max = p.get("LNDMC_Z_VEL_MAX")
+        self._land_gap_m = p.get("LNDMC_SP_GAP")
+        self._land_trigger_s = p.get("LNDMC_TRIG_TIME")
+        self._nominal_weight_n = p.get("NOM_MASS") * GRAVITY_M_S2
+        we = int(round(p.get("WE_TYPE")))
+        if we != self._wind_type:
+            self._wind_type = we
+            self._wind = make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None
+            self._controller.set_disturbance_force_ned(ZERO3)
+
+    # ---- events ---------------------------------------------------------------------------------
+    def _emit(self, event: Event) -> None:
+        self._events.append(event)
+
+    def _text(self, severity: MavSeverity, text: str) -> None:
+        self._events.append(StatusText(int(severity), text))
+
+    def pop_events(self) -> list[Event]:
+        """Events since the last call, oldest first."""
+        events, self._events = self._events, []
+        return events
+
+    def _set_mode(self, mode: FlightMode) -> None:
+        if mode is self._mode:
+            return
+        if self._mode is FlightMode.MISSION and self._sequencer.state is MissionState.ACTIVE:
+            self._sequencer.pause()
+        self._mode = mode
+        self._planned_target_id = None
+        self._emit(ModeChanged(mode))
+
+    # ---- the step -------------------------------------------------------------------------------
+    def step(self, frame: SimFrame) -> HilActuatorControls:
+        """Run the flight stack for one frame; returns the HIL_ACTUATOR_CONTROLS reply (see the module doc)."""
+        t_us = frame.time_usec
+        if self._t_us is not None:
+            if t_us == self._t_us and self._last_reply is not None:
+                return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
+            if frame.is_reset:
+                self._reset("simulator reset")
+            elif t_us < self._t_us:
+                self._reset("simulator time went backwards")
+        dt_s = 0.0 if self._t_us is None else (t_us - self._t_us) * 1e-6
+        self._t_us = t_us
+        self._now_s = t = t_us * 1e-6
+        if self._origin is None:
+            self._origin = origin_of(frame)
+        state = state_from_frame(frame, self._origin)
+        self._state = state
+        self._frame_truth = frame.state
+        if self.params.version != self._params_version:
+            self._sync_params()
+
+        gps = frame.gps
+        if gps is not None and gps.fix_type >= GPS_FIX_3D:
+            self._last_gps_us = t_us
+            self._gps_fix_type = gps.fix_type
+            self._gps_satellites = gps.satellites_visible
+        elif gps is not None:
+            self._gps_fix_type = gps.fix_type
+            self._gps_satellites = gps.satellites_visible
+        if self._home is None and self._gps_ok() and not self._armed:
+            self._set_home_here()
+            self._text(MavSeverity.INFO, "Home position set")
+
+        self._update_landed(t, state)
+        if self._armed:
+            if not self._flying:
+                self._auto_disarm(t)
+            self._run_mode(t, state)
+
+        commands: tuple[float, float, float, float]
+        if self._armed and self._flying and dt_s > 0.0:
+            sp = self._guidance.sample(t, dt_s)
+            if sp is None:
+                self._guidance.plan_hold(t, state)
+                sp = self._guidance.sample(t, dt_s)
+            assert sp is not None
+            if self._wind is not None:
+                est = self._wind.update(state, self._applied, dt_s)
+                self._controller.set_disturbance_force_ned(est.force_ned_n if est.valid else ZERO3)
+            # Adaptation learns the flight dynamics: on the ground the contact force, not the model, balances
+            # the thrust, so alpha_hat would drift (the mass estimate grows while the motors spin up).
+            if self._set_adaptation is not None:
+                self._set_adaptation(not self._on_ground())
+            wrench = self._controller.update(state, sp, dt_s, self._saturation)
+            out = self._mixer.mix(wrench)
+            self._saturation = out.saturation
+            self._applied = out.achieved
+            self._setpoint = sp
+            commands = out.commands
+            thrusts: tuple[float, ...] = out.thrusts_n
+        elif self._armed:
+            out = self._mixer.mix(_NO_WRENCH)  # on the ground: motors at idle
+            self._saturation = NO_SATURATION
+            self._applied = out.achieved
+            self._setpoint = None
+            commands = out.commands
+            thrusts = out.thrusts_n
+        else:
+            self._applied = _NO_WRENCH
+            self._setpoint = None
+            commands = (0.0, 0.0, 0.0, 0.0)
+            thrusts = ()
+        self._motor_commands = commands
+        self._battery.integrate(thrusts, dt_s)
+        mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if self._armed else 0)
+        reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
+        self._last_reply = reply
+        return reply
+
+    def _reset(self, why: str) -> None:
+        """Simulator reset: flight state re-initialised (disarmed, READY); mission and parameters kept."""
+        self._init_flight_state()
+        self._sequencer.set_items(self._sequencer.items)
+        self._set_mode(FlightMode.READY)
+        self._text(MavSeverity.WARNING, f"{why}: flight state re-initialised (disarmed)")
+
+    # ---- helpers --------------------------------------------------------------------------------
+    def _gps_ok(self) -> bool:
+        return self._last_gps_us is not None and self._t_us is not None \
+            and self._t_us - self._last_gps_us <= GPS_TIMEOUT_USEC
+
+    @property
+    def _frame_geo(self) -> tuple[float, float, float]:
+        """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
+        truth = self._frame_truth
+        return (0.0, 0.0, 0.0) if truth is None else geodetic_of(truth)
+
+    def _set_home_here(self) -> None:
+        lat, lon, alt = self._frame_geo
+        self._home = GeoPoint(lat, lon, alt)
+        assert self._origin is not None
+        self._home_ned = ned_from_geodetic(self._origin, lat, lon, alt)
+
+    def _alt_rel_m(self) -> float:
+        if self._state is None:
+            return 0.0
+        ref = self._home_ned[2] if self._home_ned is not None else 0.0
+        return ref - self._state.pos_ned_m[2]
+
+    def _on_ground(self) -> bool:
+        return self._landed is _ON_GROUND
+
+    def _arming_check(self) -> tuple[bool, str]:
+        if self._state is None:
+            return False, "no simulator data yet"
+        if not self._on_ground():
+            return False, "not landed"
+        if not self._gps_ok():
+            return False, "no 3D GPS fix"
+        if self._home is None:
+            return False, "no home position"
+        return True, ""
+
+    # ---- landed state ---------------------------------------------------------------------------
+    def _start_flying(self) -> None:
+        """Hand the motors to the controller (a takeoff from the ground, or a plan in the air)."""
+        if self._flying:
+            return
+        self._flying = True
+        self._has_flown = True
+        self._controller.reset()
+        if self._wind is not None:
+            self._wind.reset()
+        self._saturation = NO_SATURATION
+        self._touchdown_since_s = None
+        if self._state is not None:
+            self._takeoff_ground_down_m = self._state.pos_ned_m[2]
+
+    def _note_climb_target(self, down_m: float | None) -> None:
+        """The height the current takeoff climbs to (landed state TAKEOFF until most of it is done)."""
+        if self._landed in (MavLandedState.ON_GROUND, MavLandedState.TAKEOFF) and down_m is not None:
+            self._takeoff_height_m = max(TAKEOFF_MIN_HEIGHT_M,
+                                         TAKEOFF_DONE_FRACTION * (self._takeoff_ground_down_m - down_m))
+
+    def _update_landed(self, t: float, state: VehicleState) -> None:
+        vz = state.vel_ned_m_s[2]
+        if not self._armed:
+            # disarmed: on the ground until it moves; back on the ground once it has been still for a while
+            vx, vy = state.vel_ned_m_s[0], state.vel_ned_m_s[1]
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if self._landed is MavLandedState.ON_GROUND:
+                if speed > ON_GROUND_SPEED_M_S:
+                    self._landed = MavLandedState.IN_AIR
+            elif speed < self._land_vz_max:
+                if self._touchdown_since_s is None:
+                    self._touchdown_since_s = t
+                if t - self._touchdown_since_s >= self._land_trigger_s:
+                    self._landed = MavLandedState.ON_GROUND
+                    self._touchdown_since_s = None
+            else:
+                self._touchdown_since_s = None
+            return
+        if not self._flying:
+            self._landed = MavLandedState.ON_GROUND
+            return
+        phase = self._guidance.phase(t)
+        height = self._takeoff_ground_down_m - state.pos_ned_m[2]
+        landed = self._landed
+        if landed is _ON_GROUND:
+            landed = _LS_TAKEOFF
+        if landed is _LS_TAKEOFF and height >= self._takeoff_height_m:
+            landed = _IN_AIR
+        if phase is _DESCEND:
+            if landed is _IN_AIR:
+                landed = _LANDING
+        elif landed is _LANDING:
+            landed = _IN_AIR  # the landing was interrupted (another mode)
+        self._landed = landed
+        # touchdown, in any mode (PX4's land detector): commanded below where the vehicle stays, thrust under
+        # the (nominal) weight, no vertical motion, for LNDMC_TRIG_TIME
+        sp = self._guidance.last_setpoint
+        contact = (sp is not None and abs(vz) < self._land_vz_max
+                   and sp.pos_ned_m[2] - state.pos_ned_m[2] > self._land_gap_m
+                   and self._applied.thrust_n < self._nominal_weight_n)
+        if contact:
+            if self._touchdown_since_s is None:
+                self._touchdown_since_s = t
+            if t - self._touchdown_since_s >= self._land_trigger_s:
+                self._touchdown(t)
+        else:
+            self._touchdown_since_s = None
+
+    def _touchdown(self, t: float) -> None:
+        self._flying = False
+        self._landed = MavLandedState.ON_GROUND
+        self._ground_since_s = t
+        self._touchdown_since_s = None
+        self._guidance.clear()
+        self._controller.reset()
+        self._text(MavSeverity.INFO, "Landed")
+
+    def _auto_disarm(self, t: float) -> None:
+        if not self._armed or self._flying or not self._on_ground():
+            return
+        limit = self._disarm_land_s if self._has_flown else self._disarm_preflight_s
+        if limit >= 0.0 and t - self._ground_since_s >= limit:
+            self._disarm("Disarmed: landed" if self._has_flown else "Disarmed: no takeoff after arming")
+
+    def _disarm(self, text: str) -> None:
+        self._armed = False
+        self._flying = False
+        self._touchdown_since_s = None
+        if self._landed is not MavLandedState.ON_GROUND:
+            self._landed = MavLandedState.IN_AIR  # a forced disarm in the air: it falls
+        self._guidance.clear()
+        self._controller.reset()
+        self._takeoff_target_down_m = None
+        if self._sequencer.state is MissionState.ACTIVE:
+            self._sequencer.pause()
+        self._set_mode(FlightMode.READY)
+        self._text(MavSeverity.INFO, text)
+
+    # ---- modes ----------------------------------------------------------------------------------
+    def _run_mode(self, t: float, state: VehicleState) -> None:
+        if not self._armed:
+            return
+        mode = self._mode
+        if mode is _MODE_MISSION:
+            self._run_mission(t, state)
+        elif mode is _MODE_TAKEOFF and self._takeoff_target_down_m is not None:
+            done = self._guidance.finished(t) and abs(state.pos_ned_m[2] - self._takeoff_target_down_m) \
+                <= self._sequencer.config.alt_radius_m
+            if done:
+                self._takeoff_target_down_m = None
+                self._set_mode(FlightMode.HOLD)  # keeps the plan: it ends in a hold at the top
+                self._text(MavSeverity.INFO, "Takeoff complete")
+
+    def _run_mission(self, t: float, state: VehicleState) -> None:
+        seq = self._sequencer
+        if seq.state is not _MISSION_ACTIVE:
+            return
+        assert self._origin is not None and self._home is not None
+        planned, target = self._planned_target_id, seq.target
+        flown = planned is not None and target is not None and target.target_id == planned \
+            and self._guidance.finished(t)
+        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._origin, self._home, flown):
+            if isinstance(ev, MissionItemReached):
+                self._emit(ev)
+                self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
+            elif isinstance(ev, SpeedChange):
+                self._apply_speed_change(ev)
+        if seq.state is _MISSION_COMPLETE:
+            self._text(MavSeverity.INFO, "Mission complete")
+        target = seq.target
+        if target is not None and target.target_id != self._planned_target_id:
+            self._planned_target_id = target.target_id
+            self._fly_target(t, state, target)
+
+    def _apply_speed_change(self, ev: SpeedChange) -> None:
+        kind = {SpeedKind.HORIZONTAL: "horizontal", SpeedKind.CLIMB: "climb", SpeedKind.DESCENT: "descent"}[ev.kind]
+        now = self._guidance.set_speed(kind, ev.speed_m_s)
+        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {kind} speed {now:.2f} m/s")
+
+    def _plan(self, what: str, plan: Callable[[], None]) -> CommandResult:
+        """Run a guidance plan; a generator refusing its input (TrajectoryError) is reported, and the vehicle holds."""
+        try:
+            plan()
+        except TrajectoryError as exc:
+            self._text(MavSeverity.ERROR, f"{what}: cannot plan ({exc}): holding")
+            if self._state is not None and self._flying:
+                self._guidance.plan_hold(self._now_s, self._state)
+                self._set_mode(FlightMode.HOLD)
+            return CommandResult.failed(f"{what}: cannot plan: {exc}")
+        return CommandResult.ok()
+
+    def _fly_target(self, t: float, state: VehicleState, target: NavTarget) -> None:
+        self._plan(f"mission item {self._sequencer.current_seq}", lambda: self._fly_target_unchecked(t, state, target))
+
+    def _fly_target_unchecked(self, t: float, state: VehicleState, target: NavTarget) -> None:
+        g = self._guidance
+        assert self._home_ned is not None
+        if isinstance(target, FlyLeg):
+            self._start_flying()
+            g.plan_leg(t, state, [w.pos_ned_m for w in target.waypoints], [w.yaw_rad for w in target.waypoints])
+        elif isinstance(target, Climb):
+            self._start_flying()
+            self._note_climb_target(target.down_m)
+            g.plan_climb(t, state, target.down_m, target.yaw_rad)
+        elif isinstance(target, Land):
+            if self._flying:
+                g.plan_land(t, state, self._home_ned[2], target.pos_ned_m, target.yaw_rad)
+        elif isinstance(target, ReturnHome):
+            if self._flying:
+                g.plan_rtl(t, state, self._home_ned, self._sequencer.config.acc_radius_m)
+        elif isinstance(target, HoldHere) and self._flying and g.final_point() is None:
+            g.plan_hold(t, state)
+        elif isinstance(target, HoldHere) and self._flying:
+            fp = g.final_point()
+            if fp is not None and math.dist(fp.pos_ned_m, state.pos_ned_m) > self._sequencer.config.acc_radius_m:
+                g.plan_hold(t, state)
+
+    # ---- commands (applied at the last frame's simulated time) ----------------------------------
+    def _no_frame(self) -> CommandResult | None:
+        if self._state is None:
+            return CommandResult.rejected("no simulator data yet")
+        return None
+
+    def arm(self) -> CommandResult:
+        """Arm on the ground when the checks pass (landed, 3D GPS within 1 s, home). Home is set here (PX4)."""
+        if self._armed:
+            return CommandResult.ok("already armed")
+        if (r := self._no_frame()) is not None:
+            return r
+        ok, reason = self._arming_check()
+        if not ok:
+            if reason == "not landed":
+                return CommandResult.denied("arming denied: not landed")
+            return CommandResult.rejected(f"arming refused: {reason}")
+        self._armed = True
+        self._flying = False
+        self._has_flown = False
+        self._ground_since_s = self._now_s
+        self._set_home_here()
+        self._guidance.clear()
+        self._controller.reset()
+        self._text(MavSeverity.INFO, "Armed")
+        if self._mode is FlightMode.MISSION:
+            self._start_sequencer(None)
+        elif self._mode is not FlightMode.READY:
+            self._set_mode(FlightMode.READY)
+        return CommandResult.ok()
+
+    def disarm(self, force: bool = False) -> CommandResult:
+        """Disarm on the ground; in the air only with ``force`` (MAVSDK kill: the motors stop)."""
+        if not self._armed:
+            return CommandResult.ok("already disarmed")
+        if self._flying and not self._on_ground() and not force:
+            return CommandResult.denied("disarm denied: in the air (use force)")
+        self._disarm("Disarmed" if not force else "Disarmed by force")
+        return CommandResult.ok()
+
+    def takeoff(self, alt_rel_m: float | None = None) -> CommandResult:
+        """Climb vertically here to ``alt_rel_m`` above home (None/NaN: MIS_TAKEOFF_ALT), then HOLD.
+
+        An absolute target, so a repeated command does not stack; in the air it changes the altitude here.
+        """
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed:
+            return CommandResult.denied("takeoff denied: not armed")
+        alt = self.params.get("MIS_TAKEOFF_ALT") if alt_rel_m is None or math.isnan(alt_rel_m) else alt_rel_m
+        if not (math.isfinite(alt) and 0.0 < alt <= self.params.spec("MIS_TAKEOFF_ALT").max):
+            return CommandResult.denied(f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
+                                        f"{self.params.spec('MIS_TAKEOFF_ALT').max}]")
+        assert self._home_ned is not None and self._state is not None
+        down = self._home_ned[2] - alt
+        if self._mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None \
+                and abs(self._takeoff_target_down_m - down) < 0.05:
+            return CommandResult.ok("already taking off")
+        self._set_mode(FlightMode.TAKEOFF)
+        self._start_flying()
+        self._note_climb_target(down)
+        self._takeoff_target_down_m = down
+        state = self._state
+        result = self._plan("takeoff", lambda: self._guidance.plan_climb(self._now_s, state, down))
+        if result.accepted:
+            self._text(MavSeverity.INFO, f"Taking off to {alt:.1f} m")
+        return result
+
+    def land(self) -> CommandResult:
+        """Descend and land here (brakes first); on the ground: accepted, nothing to do."""
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed or not self._flying:
+            return CommandResult.ok("already landed")
+        if self._mode is FlightMode.LAND:
+            return CommandResult.ok("already landing")
+        assert self._state is not None and self._home_ned is not None
+        self._set_mode(FlightMode.LAND)
+        state, ground = self._state, self._home_ned[2]
+        result = self._plan("land", lambda: self._guidance.plan_land(self._now_s, state, ground))
+        if result.accepted:
+            self._text(MavSeverity.INFO, "Landing")
+        return result
+
+    def return_to_launch(self) -> CommandResult:
+        """Climb to RTL_RETURN_ALT (if lower), fly home, land. DENIED on the ground."""
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed or not self._flying:
+            return CommandResult.denied("RTL denied: on the ground")
+        if self._mode is FlightMode.RTL:
+            return CommandResult.ok("already returning")
+        assert self._state is not None and self._home_ned is not None
+        self._set_mode(FlightMode.RTL)
+        state, home, radius = self._state, self._home_ned, self._sequencer.config.acc_radius_m
+        result = self._plan("RTL", lambda: self._guidance.plan_rtl(self._now_s, state, home, radius))
+        if result.accepted:
+            self._text(MavSeverity.INFO, "Returning to launch")
+        return result
+
+    def hold(self) -> CommandResult:
+        """Hold the current position (brake smoothly); armed on the ground: HOLD mode, staying landed."""
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed:
+            return CommandResult.denied("hold denied: disarmed")
+        if self._mode is FlightMode.HOLD:
+            return CommandResult.ok("already holding")
+        assert self._state is not None
+        self._set_mode(FlightMode.HOLD)
+        self._takeoff_target_down_m = None
+        if self._flying:
+            self._guidance.plan_hold(self._now_s, self._state)
+        return CommandResult.ok()
+
+    def set_mode(self, mode: FlightMode) -> CommandResult:
+        """Switch mode by name (DO_SET_MODE); each mode has the rules of its command."""
+        if mode is FlightMode.READY:
+            if self._armed and self._flying:
+                return CommandResult.denied("READY denied: in the air")
+            self._set_mode(FlightMode.READY)
+            return CommandResult.ok()
+        if mode is FlightMode.TAKEOFF:
+            if self._mode is FlightMode.TAKEOFF:
+                return CommandResult.ok("already taking off")
+            return self.takeoff(None)
+        if mode is FlightMode.HOLD:
+            return self.hold()
+        if mode is FlightMode.MISSION:
+            return self.start_mission(None)
+        if mode is FlightMode.RTL:
+            return self.return_to_launch()
+        if mode is FlightMode.LAND:
+            if not self._armed or not self._flying:
+                return CommandResult.denied("LAND denied: on the ground")
+            return self.land()
+        return self._start_offboard()
+
+    def _start_sequencer(self, first_seq: int | None) -> bool:
+        seq = self._sequencer
+        fresh = seq.state in (MissionState.NOT_STARTED, MissionState.COMPLETE) or first_seq is not None
+        if not seq.start(first_seq):
+            return False
+        if fresh:
+            self._guidance.reset_speeds()
+        self._planned_target_id = None
+        return True
+
+    def start_mission(self, first_seq: int | None = None) -> CommandResult:
+        """Fly the mission (MISSION_START / mode MISSION): from ``first_seq`` if given, else resume where it was
+        (from item 0 after COMPLETE). Disarmed: MISSION mode is set and the mission starts on arming."""
+        seq = self._sequencer
+        if seq.total == 0:
+            return CommandResult.denied("mission denied: no mission")
+        if first_seq is not None and not 0 <= first_seq < seq.total:
+            return CommandResult.denied(f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
+        if self._mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
+            return CommandResult.ok("mission already running")
+        if not self._armed:
+            if first_seq is not None:
+                seq.set_current(first_seq)
+            self._set_mode(FlightMode.MISSION)
+            return CommandResult.ok("mission starts when armed")
+        self._set_mode(FlightMode.MISSION)
+        self._start_sequencer(first_seq)
+        self._text(MavSeverity.INFO, f"Mission started at item {seq.current_seq}")
+        return CommandResult.ok()
+
+    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float | None = None) -> CommandResult:
+        """Fly to a point (DO_REPOSITION), then hold there (HOLD mode). NaN lat/lon: here; None/NaN alt: keep it."""
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed or not self._flying:
+            return CommandResult.denied("reposition denied: on the ground (take off first)")
+        assert self._state is not None and self._origin is not None
+        here_lat, here_lon, here_alt = geodetic_from_ned(self._origin, self._state.pos_ned_m)
+        lat = here_lat if math.isnan(lat_deg) else lat_deg
+        lon = here_lon if math.isnan(lon_deg) else lon_deg
+        alt = here_alt if alt_amsl_m is None or math.isnan(alt_amsl_m) else alt_amsl_m
+        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
+            return CommandResult.denied(f"reposition denied: latitude {lat_deg!r}")
+        if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
+            return CommandResult.denied(f"reposition denied: longitude {lon_deg!r}")
+        if not math.isfinite(alt):
+            return CommandResult.denied(f"reposition denied: altitude {alt_amsl_m!r}")
+        target = ned_from_geodetic(self._origin, lat, lon, alt)
+        self._set_mode(FlightMode.HOLD)
+        self._takeoff_target_down_m = None
+        state = self._state
+        return self._plan("reposition", lambda: self._guidance.plan_leg(self._now_s, state, [target],
+                                                                        name="reposition"))
+
+    def set_offboard_target(self, target: OffboardTarget) -> CommandResult:
+        """A new offboard setpoint (also marks the stream live, which OFFBOARD mode needs)."""
+        for name, vec in (("pos_ned_m", target.pos_ned_m), ("vel_ned_m_s", target.vel_ned_m_s)):
+            if vec is not None and not all(math.isfinite(c) for c in vec):
+                return CommandResult.denied(f"offboard target {name} = {vec!r} is not finite")
+        for name, val in (("yaw_rad", target.yaw_rad), ("yaw_rate_rad_s", target.yaw_rate_rad_s)):
+            if val is not None and not math.isfinite(val):
+                return CommandResult.denied(f"offboard target {name} = {val!r} is not finite")
+        self._offboard_target = target
+        if self._mode is FlightMode.OFFBOARD:
+            self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
+                                               target.yaw_rate_rad_s)
+        return CommandResult.ok()
+
+    def _start_offboard(self) -> CommandResult:
+        if (r := self._no_frame()) is not None:
+            return r
+        if not self._armed:
+            return CommandResult.denied("OFFBOARD denied: not armed")
+        target = self._offboard_target
+        if target is None:
+            return CommandResult.rejected("OFFBOARD refused: no offboard setpoint stream")
+        if self._mode is FlightMode.OFFBOARD:
+            return CommandResult.ok("already in offboard")
+        assert self._state is not None
+        self._set_mode(FlightMode.OFFBOARD)
+        self._takeoff_target_down_m = None
+        self._start_flying()
+        self._note_climb_target(None)
+        self._guidance.start_offboard(self._state)
+        self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
+                                           target.yaw_rate_rad_s)
+        return CommandResult.ok()
+
+    def offboard_link_lost(self) -> None:
+        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
+        self._offboard_target = None
+        if self._mode is not FlightMode.OFFBOARD:
+            return
+        self._text(MavSeverity.WARNING, "Offboard setpoints lost")
+        self._failsafe(int(round(self.params.get("COM_OBL_ACT"))), {0: "hold", 1: "land", 2: "rtl"})
+
+    def gcs_link_lost(self) -> None:
+        """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
+        action = int(round(self.params.get("NAV_DLL_ACT")))
+        if action == 0 or not (self._armed and self._flying):
+            return
+        self._text(MavSeverity.WARNING, "GCS link lost")
+        self._failsafe(action, {1: "hold", 2: "rtl", 3: "land"})
+
+    def _failsafe(self, action: int, table: dict[int, str]) -> None:
+        what = table.get(action, "hold")
+        if not (self._armed and self._flying):
+            if self._mode is FlightMode.OFFBOARD:
+                self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
+            return
+        result = {"hold": self.hold, "land": self.land, "rtl": self.return_to_launch}[what]()
+        if not result.accepted:
+            self.hold()
+        self._text(MavSeverity.WARNING, f"Failsafe: {what}")
+
+    # ---- mission management ---------------------------------------------------------------------
+    @property
+    def mission_items(self) -> tuple[MissionItem, ...]:
+        """The mission as uploaded (for MISSION_REQUEST_LIST downloads)."""
+        return self._sequencer.items
+
+    def set_mission(self, items: Sequence[MissionItem]) -> None:
+        """Replace the mission (validated items numbered 0..n-1): NOT_STARTED at item 0. Flying it: HOLD."""
+        flying_mission = self._mode is FlightMode.MISSION and self._armed and self._flying
+        self._sequencer.set_items(items)
+        self._planned_target_id = None
+        if flying_mission:
+            self.hold()
+            self._text(MavSeverity.WARNING, "Mission replaced in flight: holding")
+        elif self._mode is FlightMode.MISSION and self._armed and not items:
+            self._set_mode(FlightMode.READY)
+
+    def clear_mission(self) -> None:
+        """MISSION_CLEAR_ALL: no mission; MISSION mode is left (HOLD in the air, READY on the ground)."""
+        self._sequencer.clear()
+        self._planned_target_id = None
+        if self._mode is FlightMode.MISSION:
+            if self._armed and self._flying:
+                self.hold()
+            else:
+                self._set_mode(FlightMode.READY)
+
+    def set_current_item(self, seq: int) -> CommandResult:
+        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
+        if not self._sequencer.set_current(seq):
+            return CommandResult.denied(f"no mission item {seq} (mission has {self._sequencer.total})")
+        self._planned_target_id = None
+        return CommandResult.ok()
+
+    def set_speed(self, speed_m_s: float, kind: str = "horizontal") -> CommandResult:
+        """MAV_CMD_DO_CHANGE_SPEED: ``kind`` "horizontal" (speed types 0, 1), "climb" (2), "descent" (3).
+        -1 (or any value <= 0, NaN) leaves the speed unchanged. Clipped to the parameter maxima."""
+        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
+            return CommandResult.ok("speed unchanged")
+        try:
+            now = self._guidance.set_speed(kind, speed_m_s)
+        except ValueError as exc:
+            return CommandResult.denied(str(exc))
+        if self._mode is FlightMode.MISSION:
+            self._sequencer.restart_target()
+            self._planned_target_id = None
+        return CommandResult.ok(f"{kind} speed {now:.2f} m/s")
+
+    def set_controller(self, name: str) -> CommandResult:
+        """Select the controller by name (disarmed only)."""
+        if self._armed:
+            return CommandResult.denied("controller change denied: disarm first")
+        try:
+            controller = make_controller(name, self.params, self.airframe)
+        except ValueError as exc:
+            return CommandResult.denied(str(exc))
+        self._controller = controller
+        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
+        self._controller_name = name
+        return CommandResult.ok()
+
+    # ---- telemetry ------------------------------------------------------------------------------
+    @property
+    def mode(self) -> FlightMode:
+        return self._mode
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @property
+    def controller_name(self) -> str:
+        return self._controller_name
+
+    @property
+    def origin(self) -> GeoPoint | None:
+        """The EKF origin: the first frame's position (NED frame of ``pos_ned_m``)."""
+        return self._origin
+
+    @property
+    def state(self) -> VehicleState | None:
+        return self._state
+
+    def current_setpoint(self) -> TrajectoryPoint | None:
+        """The guidance setpoint of the last frame (None on the ground or disarmed); cheaper than status()."""
+        return self._setpoint
+
+    def status(self) -> VehicleStatus:
+        """A snapshot after the last step (see :class:`VehicleStatus`)."""
+        st = self._state
+        pos = st.pos_ned_m if st is not None else ZERO3
+        vel = st.vel_ned_m_s if st is not None else ZERO3
+        q = st.q_ned_frd if st is not None else (1.0, 0.0, 0.0, 0.0)
+        rate = st.rate_frd_rad_s if st is not None else ZERO3
+        lat, lon, alt = self._frame_geo
+        yaw = euler_from_quat(q)[2]
+        ok, reason = (False, "already armed") if self._armed else self._arming_check()
+        bat = self._battery.estimate
+        seq = self._sequencer
+        sp = self._setpoint
+        err = math.dist(sp.pos_ned_m, pos) if sp is not None else 0.0
+        return VehicleStatus(
+            time_usec=self._t_us or 0,
+            mode=self._mode,
+            armed=self._armed,
+            landed_state=self._landed,
+            pos_ned_m=pos,
+            vel_ned_m_s=vel,
+            q_ned_frd=q,
+            rate_frd_rad_s=rate,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_amsl_m=alt,
+            alt_rel_m=self._alt_rel_m(),
+            heading_rad=yaw % (2.0 * math.pi),
+            home=self._home,
+            home_ned_m=self._home_ned,
+            gps_ok=self._gps_ok(),
+            gps_fix_type=self._gps_fix_type,
+            gps_satellites=self._gps_satellites,
+            mission_seq=seq.current_seq,
+            mission_total=seq.total,
+            mission_state=seq.state,
+            arming_ok=ok,
+            arming_reason=reason,
+            battery_voltage_v=bat.voltage_v,
+            battery_remaining_pct=bat.remaining_pct,
+            battery_current_a=bat.current_a,
+            motor_commands=self._motor_commands,
+            setpoint=sp,
+            tracking_error_m=err,
+            controller=self._controller_name,
+            offboard_stream_live=self._offboard_target is not None,
+        )
+
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "PARAMS",
+    "WIND_ESTIMATOR_NAMES",
+    "AutopilotCore",
+    "CommandResult",
+    "Event",
+    "MissionItemReached",
+    "ModeChanged",
+    "OffboardTarget",
+    "StatusText",
+    "VehicleStatus",
+]

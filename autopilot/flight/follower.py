@@ -1,0 +1,171 @@
+"""A minimal flight stack that flies one trajectory with one controller: the paper's experiments (VI, VII).
+
+:class:`TrajectoryFollower` is the smallest thing with ``step(frame: SimFrame) -> HilActuatorControls``:
+no modes, no mission, no arming logic (always armed). Per frame it runs the same pieces the flight core
+(:mod:`autopilot.flight.core`) runs, in the same order:
+
+  1. the state estimate from the frame (:func:`autopilot.estimation.truth.state_from_frame`, NED around ``origin``);
+  2. optionally a wind estimator (:mod:`autopilot.control.wind_estimator`), fed the wrench the mixer achieved
+     over the period that just ended; with ``compensate`` its force is handed to the controller
+     (``set_disturbance_force_ned``) once the estimate is valid; ``extra_estimators`` run alongside,
+     passively (to compare estimators on one flight);
+  3. the setpoint: ``trajectory.sample(t - start)`` (``start`` = the first frame's time unless given);
+  4. the controller (:func:`autopilot.control.make_controller` or an instance), with the mixer's saturation
+     report of the previous period;
+  5. the mixer (:class:`autopilot.control.mixer.Mixer`): motor commands 0..1 in ``controls[0..3]``, ``mode`` armed |
+  custom,
+     ``flags`` lockstep.
+
+The control period ``dt_s`` is the time between consecutive frames (the nominal ``control_period_s`` on the
+first frame). After each step :attr:`TrajectoryFollower.last` holds what was computed (state, setpoint,
+wrench, mixer output, wind estimate, adaptive alpha_hat) for logging and figures.
+
+Pure: no I/O, no clocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from autopilot.control import Controller, WindEstimate, WindEstimator, make_controller, make_wind_estimator
+from autopilot.control.mixer import Mixer
+from autopilot.estimation.truth import state_from_frame
+from autopilot.guidance.trajectory import Trajectory
+from autopilot.hil.records import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, SimFrame
+from autopilot.model.frames import DEFAULT_HOME, GeoPoint
+from autopilot.model.params import ParamStore
+from autopilot.model.types import (
+    NO_SATURATION,
+    MixerOutput,
+    Saturation,
+    TrajectoryPoint,
+    VehicleState,
+    Wrench,
+    fast_init,
+)
+from autopilot.model.vehicle import Airframe
+
+MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, set in ``HilActuatorControls.mode`` as the flight core does."""
+_UNUSED_CONTROLS = (0.0,) * 12
+_ZERO_WRENCH = Wrench(0.0, (0.0, 0.0, 0.0))
+
+
+class FollowerError(ValueError):
+    """Invalid follower configuration (names the argument and value)."""
+
+
+@fast_init
+@dataclass(frozen=True, slots=True)
+class FollowerStep:
+    """What one :meth:`TrajectoryFollower.step` computed (SI units, NED around the follower's origin)."""
+
+    time_s: float
+    state: VehicleState
+    """The estimate the controller acted on (ground truth through the wire's quantisation)."""
+    setpoint: TrajectoryPoint
+    wrench: Wrench
+    """The controller's demand."""
+    mixer: MixerOutput
+    wind: WindEstimate | None
+    """The wind estimator's output this period (None without an estimator)."""
+    extra_wind: tuple[WindEstimate, ...]
+    """The outputs of the passive ``extra_estimators`` (same order), never fed back."""
+    compensating: bool
+    """True when the estimate's force was handed to the controller this period."""
+    alpha_hat: tuple[float, float, float, float, float] | None
+    """The adaptive controller's [m, I_roll, I_pitch, I_yaw, m r] after this update (None for others)."""
+
+
+class TrajectoryFollower:
+    """Fly ``trajectory`` with ``controller`` (a name or an instance), always armed; see the module docstring."""
+
+    def __init__(
+        self,
+        airframe: Airframe,
+        params: ParamStore,
+        controller: str | Controller,
+        trajectory: Trajectory,
+        *,
+        origin: GeoPoint = DEFAULT_HOME,
+        wind_estimator: str | WindEstimator | None = None,
+        compensate: bool = False,
+        extra_estimators: Sequence[str | WindEstimator] = (),
+        start_time_s: float | None = None,
+        control_period_s: float = 0.002,
+    ) -> None:
+        if not control_period_s > 0.0:
+            raise FollowerError(f"control_period_s must be > 0, got {control_period_s!r}")
+        if compensate and wind_estimator is None:
+            raise FollowerError("compensate=True needs a wind_estimator")
+        self.airframe = airframe
+        self.params = params
+        self.controller: Controller = (make_controller(controller, params, airframe) if isinstance(controller, str)
+                                       else controller)
+        self.wind_estimator: WindEstimator | None = (
+            make_wind_estimator(wind_estimator, params, airframe) if isinstance(wind_estimator, str)
+            else wind_estimator)
+        self.compensate = compensate
+        self.extra_estimators: tuple[WindEstimator, ...] = tuple(
+            make_wind_estimator(e, params, airframe) if isinstance(e, str) else e for e in extra_estimators)
+        self.trajectory = trajectory
+        self.origin = origin
+        self.mixer = Mixer(airframe, params)
+        self._start_time_s = start_time_s
+        self._control_period_s = control_period_s
+        self._prev_time_usec: int | None = None
+        self._saturation: Saturation = NO_SATURATION
+        self._applied: Wrench = _ZERO_WRENCH
+        self.last: FollowerStep | None = None
+        # Looked up once, not per frame: a failed getattr(controller, "alpha_hat", None) costs an exception.
+        self._has_alpha = hasattr(self.controller, "alpha_hat")
+
+    def reset(self) -> None:
+        """Back to the state before the first frame (controller and estimator reset too)."""
+        self.controller.reset()
+        if self.wind_estimator is not None:
+            self.wind_estimator.reset()
+        for e in self.extra_estimators:
+            e.reset()
+        self._prev_time_usec = None
+        self._saturation = NO_SATURATION
+        self._applied = _ZERO_WRENCH
+        self.last = None
+
+    def current_setpoint(self) -> TrajectoryPoint | None:
+        """The setpoint of the last step (None before the first)."""
+        return None if self.last is None else self.last.setpoint
+
+    def step(self, frame: SimFrame) -> HilActuatorControls:
+        t_usec = frame.time_usec
+        prev = self._prev_time_usec
+        if prev is not None and (t_usec < prev or frame.is_reset):
+            self.reset()
+            prev = None
+        dt_s = self._control_period_s if prev is None or t_usec == prev else (t_usec - prev) * 1e-6
+        self._prev_time_usec = t_usec
+        state = state_from_frame(frame, self.origin)
+        if self._start_time_s is None:
+            self._start_time_s = state.time_s
+
+        wind: WindEstimate | None = None
+        compensating = False
+        if self.wind_estimator is not None:
+            wind = self.wind_estimator.update(state, self._applied, dt_s)
+            if self.compensate:
+                compensating = wind.valid
+                self.controller.set_disturbance_force_ned(wind.force_ned_n if wind.valid else (0.0, 0.0, 0.0))
+        extra = (tuple(e.update(state, self._applied, dt_s) for e in self.extra_estimators) if self.extra_estimators
+                 else ())
+
+        setpoint = self.trajectory.sample(state.time_s - self._start_time_s)
+        wrench = self.controller.update(state, setpoint, dt_s, self._saturation)
+        out = self.mixer.mix(wrench)
+        self._saturation = out.saturation
+        self._applied = out.achieved
+        alpha = self.controller.alpha_hat if self._has_alpha else None  # type: ignore[attr-defined]
+        self.last = FollowerStep(time_s=state.time_s, state=state, setpoint=setpoint, wrench=wrench, mixer=out,
+                                 wind=wind, extra_wind=extra, compensating=compensating, alpha_hat=alpha)
+        return HilActuatorControls(time_usec=t_usec, controls=out.commands + _UNUSED_CONTROLS,
+                                   mode=MODE_FLAG_SAFETY_ARMED | MODE_FLAG_CUSTOM_MODE_ENABLED, flags=FLAG_LOCKSTEP)

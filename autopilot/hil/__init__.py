@@ -1,0 +1,9 @@
+"""The lockstep link's records and codec: what the simulator and the flight stack share on the wire.
+
+- :mod:`.records`: the HIL messages as typed records (``HIL_SENSOR``, ``HIL_STATE_QUATERNION``, ``HIL_GPS``,
+  ``HIL_ACTUATOR_CONTROLS``), a simulator frame, the lockstep and armed flags.
+- :mod:`.codec`: a fast MAVLink 2 codec for these few hot messages, byte-identical to pymavlink.
+
+Pure. May import: the standard library, :mod:`autopilot.model`, pymavlink (the codec checks itself against
+it). ``sitl`` imports it to build and encode its frames.
+"""

@@ -1,0 +1,260 @@
+"""The airframe description: the single source of vehicle truth.
+
+An airframe is a TOML file (``autopilot/model/airframes/*.toml``); :func:`load_airframe` reads and
+validates it into a frozen :class:`Airframe`. The plant (``sitl``) simulates it; the autopilot takes
+its *nominal* model from it (which the paper's experiments deliberately perturb).
+
+Motor order and spin directions are stated once, in the airframe file, and interpreted once, here:
+``Motor.index`` is the motor's position in ``HIL_ACTUATOR_CONTROLS.controls[]``; ``Motor.yaw_sign``
+is +1 for a rotor spinning counter-clockwise seen from above, whose drag reaction turns the body
+clockwise (positive yaw torque about +z FRD).
+
+A motor command ``u`` in [0, 1] maps linearly to the commanded rotor speed ``w = u * speed_max``;
+thrust is ``k_f w^2`` and drag torque ``k_m w^2``. Both sides use :meth:`Airframe.command_to_speed_rad_s`
+and :meth:`Airframe.speed_to_command`, so the mapping is defined in one place.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from autopilot.model.frames import GRAVITY_M_S2, Vec3
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+AIRFRAME_DIR = Path(__file__).parent / "airframes"
+DEFAULT_AIRFRAME_PATH = AIRFRAME_DIR / "quad_x_paper.toml"
+
+
+class AirframeError(ValueError):
+    """An airframe file is missing a key, or a value has the wrong type or range.
+
+    The message names the file, the key (dotted path) and the offending value.
+    """
+
+
+@dataclass(frozen=True, slots=True)
+class Motor:
+    index: int
+    """Position in ``HIL_ACTUATOR_CONTROLS.controls[]`` (0-based)."""
+    position_frd_m: Vec3
+    spin: str
+    """``"ccw"`` or ``"cw"`` seen from above."""
+
+    @property
+    def yaw_sign(self) -> float:
+        """+1 if this rotor's drag reaction torque is along +z FRD (a CCW rotor), else -1."""
+        return 1.0 if self.spin == "ccw" else -1.0
+
+
+@dataclass(frozen=True, slots=True)
+class SensorSpec:
+    gyro_noise_density_rad_s_sqrt_hz: float
+    gyro_bias_random_walk_rad_s2_sqrt_hz: float
+    accel_noise_density_m_s2_sqrt_hz: float
+    accel_bias_random_walk_m_s3_sqrt_hz: float
+    mag_noise_gauss: float
+    baro_noise_hpa: float
+    gps_rate_hz: float
+    gps_latency_s: float
+    gps_horizontal_noise_m: float
+    gps_vertical_noise_m: float
+    gps_velocity_noise_m_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class Airframe:
+    name: str
+    mass_kg: float
+    inertia_kg_m2: Vec3
+    """Principal moments (I_roll, I_pitch, I_yaw) about FRD x, y, z."""
+    inertia_products_kg_m2: Vec3
+    """(Ixy, Ixz, Iyz); the full tensor is :attr:`inertia_tensor_kg_m2`."""
+    arm_length_m: float
+    thrust_coefficient_n_per_rad2_s2: float
+    torque_coefficient_nm_per_rad2_s2: float
+    motor_speed_max_rad_s: float
+    motor_time_constant_s: float
+    rotor_inertia_kg_m2: float
+    motors: tuple[Motor, ...]
+    """Sorted by ``index``."""
+    drag_area_frd_m2: Vec3
+    rotor_drag_coefficient_n_s_per_rad_m: float
+    sensors: SensorSpec
+
+    # ---- derived facts -------------------------------------------------------------------------
+    @property
+    def inertia_tensor_kg_m2(self) -> tuple[Vec3, Vec3, Vec3]:
+        ixx, iyy, izz = self.inertia_kg_m2
+        ixy, ixz, iyz = self.inertia_products_kg_m2
+        return ((ixx, -ixy, -ixz), (-ixy, iyy, -iyz), (-ixz, -iyz, izz))
+
+    @property
+    def motor_thrust_max_n(self) -> float:
+        return self.thrust_coefficient_n_per_rad2_s2 * self.motor_speed_max_rad_s**2
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass_kg * GRAVITY_M_S2
+
+    @property
+    def thrust_to_weight(self) -> float:
+        return len(self.motors) * self.motor_thrust_max_n / self.weight_n
+
+    @property
+    def hover_speed_rad_s(self) -> float:
+        """Rotor speed at which the motors together carry the weight."""
+        return math.sqrt(self.weight_n / (len(self.motors) * self.thrust_coefficient_n_per_rad2_s2))
+
+    @property
+    def hover_command(self) -> float:
+        """Motor command (0..1) that holds a hover, all motors equal."""
+        return self.speed_to_command(self.hover_speed_rad_s)
+
+    def command_to_speed_rad_s(self, command: float) -> float:
+        """Commanded rotor speed for a motor command; commands outside [0, 1] are clipped."""
+        if command <= 0.0:
+            return 0.0
+        if command >= 1.0:
+            return self.motor_speed_max_rad_s
+        return command * self.motor_speed_max_rad_s
+
+    def speed_to_command(self, speed_rad_s: float) -> float:
+        return min(1.0, max(0.0, speed_rad_s / self.motor_speed_max_rad_s))
+
+    def thrust_to_command(self, thrust_n: float) -> float:
+        """Motor command that makes one rotor produce ``thrust_n`` in steady state (clipped to [0, 1])."""
+        if thrust_n <= 0.0:
+            return 0.0
+        return self.speed_to_command(math.sqrt(thrust_n / self.thrust_coefficient_n_per_rad2_s2))
+
+
+# ---- loading and validation ------------------------------------------------------------------------
+
+def _get(table: dict[str, Any], key: str, path: str, source: str) -> Any:
+    if key not in table:
+        raise AirframeError(f"{source}: missing key '{path}{key}'")
+    return table[key]
+
+
+def _number(table: dict[str, Any], key: str, path: str, source: str, lo: float, hi: float,
+            lo_open: bool = False) -> float:
+    value = _get(table, key, path, source)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise AirframeError(f"{source}: '{path}{key}' must be a number, got {value!r}")
+    v = float(value)
+    bad_lo = v <= lo if lo_open else v < lo
+    if not math.isfinite(v) or bad_lo or v > hi:
+        bracket = "(" if lo_open else "["
+        raise AirframeError(f"{source}: '{path}{key}' = {value!r} is out of range {bracket}{lo}, {hi}]")
+    return v
+
+
+def _vec3(table: dict[str, Any], key: str, path: str, source: str, lo: float, hi: float,
+          lo_open: bool = False) -> Vec3:
+    value = _get(table, key, path, source)
+    if not isinstance(value, list) or len(value) != 3:
+        raise AirframeError(f"{source}: '{path}{key}' must be a list of 3 numbers, got {value!r}")
+    items = {str(i): v for i, v in enumerate(value)}
+    x, y, z = (_number(items, str(i), f"{path}{key}[", source, lo, hi, lo_open) for i in range(3))
+    return (x, y, z)
+
+
+def _table(doc: dict[str, Any], key: str, source: str) -> dict[str, Any]:
+    value = _get(doc, key, "", source)
+    if not isinstance(value, dict):
+        raise AirframeError(f"{source}: '{key}' must be a table, got {value!r}")
+    return value
+
+
+def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airframe:
+    """Validate a parsed airframe document; raises :class:`AirframeError` naming key and value."""
+    name = _get(doc, "name", "", source)
+    if not isinstance(name, str) or not name:
+        raise AirframeError(f"{source}: 'name' must be a non-empty string, got {name!r}")
+    body = _table(doc, "body", source)
+    rotor = _table(doc, "rotor", source)
+    aero = _table(doc, "aero", source)
+    sens = _table(doc, "sensors", source)
+    motors_raw = _get(doc, "motor", "", source)
+    if not isinstance(motors_raw, list) or len(motors_raw) != 4:
+        raise AirframeError(f"{source}: 'motor' must be an array of 4 tables (a quadrotor), got {motors_raw!r}")
+    motors = []
+    for i, m in enumerate(motors_raw):
+        path = f"motor[{i}]."
+        if not isinstance(m, dict):
+            raise AirframeError(f"{source}: 'motor[{i}]' must be a table, got {m!r}")
+        index = _get(m, "index", path, source)
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index <= 3:
+            raise AirframeError(f"{source}: '{path}index' must be an integer 0..3, got {index!r}")
+        spin = _get(m, "spin", path, source)
+        if spin not in ("ccw", "cw"):
+            raise AirframeError(f"{source}: '{path}spin' must be \"ccw\" or \"cw\", got {spin!r}")
+        pos = _vec3(m, "position_frd_m", path, source, -2.0, 2.0)
+        motors.append(Motor(index=index, position_frd_m=pos, spin=spin))
+    if sorted(m.index for m in motors) != [0, 1, 2, 3]:
+        raise AirframeError(f"{source}: motor indices must be 0, 1, 2, 3 once each, got "
+                            f"{[m.index for m in motors]!r}")
+    if sum(m.yaw_sign for m in motors) != 0.0:
+        raise AirframeError(f"{source}: two motors must spin 'ccw' and two 'cw', got {[m.spin for m in motors]!r}")
+    motors.sort(key=lambda m: m.index)
+
+    def n(t: dict[str, Any], k: str, p: str, lo: float, hi: float, lo_open: bool = False) -> float:
+        return _number(t, k, p, source, lo, hi, lo_open)
+
+    sensors = SensorSpec(
+        gyro_noise_density_rad_s_sqrt_hz=n(sens, "gyro_noise_density_rad_s_sqrt_hz", "sensors.", 0.0, 1.0),
+        gyro_bias_random_walk_rad_s2_sqrt_hz=n(sens, "gyro_bias_random_walk_rad_s2_sqrt_hz", "sensors.", 0.0, 1.0),
+        accel_noise_density_m_s2_sqrt_hz=n(sens, "accel_noise_density_m_s2_sqrt_hz", "sensors.", 0.0, 10.0),
+        accel_bias_random_walk_m_s3_sqrt_hz=n(sens, "accel_bias_random_walk_m_s3_sqrt_hz", "sensors.", 0.0, 10.0),
+        mag_noise_gauss=n(sens, "mag_noise_gauss", "sensors.", 0.0, 1.0),
+        baro_noise_hpa=n(sens, "baro_noise_hpa", "sensors.", 0.0, 10.0),
+        gps_rate_hz=n(sens, "gps_rate_hz", "sensors.", 0.0, 100.0, lo_open=True),
+        gps_latency_s=n(sens, "gps_latency_s", "sensors.", 0.0, 2.0),
+        gps_horizontal_noise_m=n(sens, "gps_horizontal_noise_m", "sensors.", 0.0, 100.0),
+        gps_vertical_noise_m=n(sens, "gps_vertical_noise_m", "sensors.", 0.0, 100.0),
+        gps_velocity_noise_m_s=n(sens, "gps_velocity_noise_m_s", "sensors.", 0.0, 10.0),
+    )
+    products = body.get("inertia_products_kg_m2", [0.0, 0.0, 0.0])
+    af = Airframe(
+        name=name,
+        mass_kg=n(body, "mass_kg", "body.", 0.0, 1000.0, lo_open=True),
+        inertia_kg_m2=_vec3(body, "inertia_kg_m2", "body.", source, 0.0, 1000.0, lo_open=True),
+        inertia_products_kg_m2=_vec3({"p": products}, "p", "body.inertia_products_kg_m2", source, -1000.0, 1000.0),
+        arm_length_m=n(body, "arm_length_m", "body.", 0.0, 5.0, lo_open=True),
+        thrust_coefficient_n_per_rad2_s2=n(rotor, "thrust_coefficient_n_per_rad2_s2", "rotor.", 0.0, 1.0, True),
+        torque_coefficient_nm_per_rad2_s2=n(rotor, "torque_coefficient_nm_per_rad2_s2", "rotor.", 0.0, 1.0, True),
+        motor_speed_max_rad_s=n(rotor, "speed_max_rad_s", "rotor.", 0.0, 1e5, lo_open=True),
+        motor_time_constant_s=n(rotor, "time_constant_s", "rotor.", 0.0, 10.0, lo_open=True),
+        rotor_inertia_kg_m2=n(rotor, "rotor_inertia_kg_m2", "rotor.", 0.0, 1.0),
+        motors=tuple(motors),
+        drag_area_frd_m2=_vec3(aero, "drag_area_frd_m2", "aero.", source, 0.0, 100.0),
+        rotor_drag_coefficient_n_s_per_rad_m=n(aero, "rotor_drag_coefficient_n_s_per_rad_m", "aero.", 0.0, 1.0),
+        sensors=sensors,
+    )
+    if af.thrust_to_weight <= 1.0:
+        raise AirframeError(f"{source}: the motors cannot lift the vehicle: thrust-to-weight "
+                            f"{af.thrust_to_weight:.2f} <= 1 (check rotor.thrust_coefficient_n_per_rad2_s2, "
+                            f"rotor.speed_max_rad_s, body.mass_kg)")
+    return af
+
+
+def load_airframe(path: str | Path | None = None) -> Airframe:
+    """Load and validate an airframe TOML file (default: the paper's vehicle)."""
+    p = Path(path) if path is not None else DEFAULT_AIRFRAME_PATH
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise AirframeError(f"{p}: cannot read airframe file: {exc.strerror or exc}") from exc
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise AirframeError(f"{p}: not valid TOML: {exc}") from exc
+    return airframe_from_dict(doc, source=str(p))

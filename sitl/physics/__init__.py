@@ -1,0 +1,9 @@
+"""The plant's physics: pure, plain floats, seeded randomness.
+
+- :mod:`.dynamics`: the 6-DOF rigid body, motors, drag, ground contact, RK4.
+- :mod:`.wind`: constant wind, Dryden turbulence, 1-cosine gusts.
+- :mod:`.sensors`: IMU, magnetometer, barometer, GPS.
+- :mod:`.plant`: all of it stepped per frame.
+
+May import: the standard library, numpy, :mod:`autopilot.model`.
+"""
