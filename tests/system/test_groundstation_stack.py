@@ -230,7 +230,10 @@ def test_flight_land_and_disarm(flight_gcs: Gcs) -> None:
     ok(g("takeoff", "2.5"))
     poll(g, lambda s: s["landed_state"] == "IN_AIR" and s["position"]["alt_rel_m"] > 2.0)
     ok(g("land"))
-    assert status(g)["mode"] == "LAND"
+    # At --speed 10 the separate CLI call that reads the status takes seconds of simulated time: the vehicle
+    # may already have landed and auto-disarmed (READY) by then, which is the same flight.
+    s = status(g)
+    assert s["mode"] == "LAND" or (s["mode"] == "READY" and s["landed_state"] == "ON_GROUND"), s
     ok(g("wait", "landed", "--timeout", "60"))
     ok(g("disarm", "--force"))
     assert status(g)["armed"] is False
