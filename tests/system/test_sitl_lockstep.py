@@ -337,7 +337,7 @@ def test_bad_options_get_one_error_line_naming_option_and_value(args: list[str],
 
 
 def test_a_bad_airframe_file_names_the_key_and_value(tmp_path: Path) -> None:
-    text = (ROOT / "autopilot" / "airframes" / "quad_x_paper.toml").read_text()
+    text = (ROOT / "autopilot" / "model" / "airframes" / "quad_x_paper.toml").read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace("mass_kg = 0.18", 'mass_kg = "heavy"'))
     r = subprocess.run([sys.executable, "-m", "sitl", "--port", "0", "--airframe", str(bad)], cwd=ROOT,
