@@ -26,6 +26,7 @@ import math
 import struct
 from typing import TYPE_CHECKING
 
+from autopilot.hil.lockstep import SensorValues, StateValues
 from autopilot.hil.records import (
     FIELDS_ACCEL,
     FIELDS_BARO,
@@ -37,7 +38,7 @@ from autopilot.hil.records import (
     HilStateQuaternion,
     SimFrame,
 )
-from autopilot.model.frames import EARTH_RADIUS_M, GRAVITY_M_S2, GeoPoint, Quat
+from autopilot.model.frames import EARTH_RADIUS_M, GRAVITY_M_S2, GeoPoint
 
 if TYPE_CHECKING:
     from sitl.physics.plant import PlantState
@@ -80,13 +81,6 @@ def mm(m: float, field: str) -> int:
 def cm_s(m_s: float, field: str) -> int:
     """m/s to cm/s (int16)."""
     return _to_int(m_s * 100.0, _INT16, field)
-
-
-SensorValues = tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, float,
-                     int, int]
-"""HilSensor's fields in order (= the wire order)."""
-StateValues = tuple[int, Quat, float, float, float, int, int, int, int, int, int, int, int, int, int, int]
-"""HilStateQuaternion's fields in order (= the wire order)."""
 
 
 def sensor_values(readings: SensorReadings, reset: bool) -> SensorValues:

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import errno
 import logging
-import math
 import os
 import socket
 import struct
@@ -42,15 +41,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
-from autopilot.hil.codec import (
-    DecodeStats,
-    HilMessage,
-    decode,
-    encode_hil_gps,
-    encode_hil_sensor_values,
-    encode_hil_state_quaternion_values,
-)
-from autopilot.hil.records import MODE_FLAG_SAFETY_ARMED, HilActuatorControls
+from autopilot.hil.codec import DecodeStats, HilMessage, decode
+from autopilot.hil.lockstep import SIM_COMPID, SIM_SYSID, SimSide, plant_commands
+from autopilot.hil.records import HilActuatorControls
 from autopilot.model.frames import GeoPoint
 from sitl.framelog import FrameLog
 from sitl.hil_frames import gps_message, sensor_values, state_values
@@ -61,9 +54,6 @@ log = logging.getLogger("sitl.lockstep")
 
 SIM_PORT_BASE = 4560
 """PX4's simulator port: the server listens on 4560 + instance."""
-SIM_SYSID = 1
-SIM_COMPID = 200
-"""MAVLink ids the simulator sends with (MAV_COMP_ID_IMU)."""
 RECV_BUFFER_BYTES = 65535
 STALL_FIRST_REPORT_S = 1.0
 STALL_REPORT_INTERVAL_S = 2.0
@@ -139,20 +129,15 @@ class LockstepConfig:
 
 @dataclass(slots=True)
 class LockstepStats:
-    """Counters of one run (mutable)."""
+    """Counters of one run (mutable). Replies not taken (old, future, other messages) are counted in the
+    protocol's :class:`~autopilot.hil.lockstep.ReplyCounts`; malformed frames, other message ids and garbage
+    in the server's :class:`~autopilot.hil.codec.DecodeStats`."""
 
     frames: int = 0
     """Frames stepped (replies accepted)."""
     sends: int = 0
     """Datagrams sent, resends included."""
     resends: int = 0
-    old_replies: int = 0
-    """HIL_ACTUATOR_CONTROLS for an earlier frame (duplicates, late answers): dropped."""
-    future_replies: int = 0
-    """HIL_ACTUATOR_CONTROLS with a time after the current frame's: ignored."""
-    unexpected: int = 0
-    """Decoded HIL messages that are not HIL_ACTUATOR_CONTROLS: ignored. (Other message ids, malformed
-    frames and garbage are counted in the server's :class:`~autopilot.hil.codec.DecodeStats`.)"""
     foreign: int = 0
     """Datagrams from an address other than the autopilot's: ignored."""
     bad_commands: int = 0
@@ -186,8 +171,9 @@ class LockstepServer:
         self.stats = LockstepStats()
         self.decode_stats = DecodeStats()
         self.peer: tuple[str, int] | None = None
+        self.protocol = SimSide(SIM_SYSID, SIM_COMPID)
+        """The lockstep protocol's simulator end: frame encoding, the reset flag, reply matching."""
         self._stop = False
-        self._seq = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((config.host, config.port))
@@ -200,12 +186,9 @@ class LockstepServer:
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
                               struct.pack("ll", int(sec), max(1, int(round(frac * 1e6)))))
         self.address: tuple[str, int] = self._sock.getsockname()
-        # the current frame
-        self._frame_time_usec = 0
+        # the current frame (its time and bytes are the protocol's)
         self._readings: SensorReadings | None = None
         self._state: PlantState | None = None
-        self._datagram = b""
-        self._reset_flag = False
         # wall-clock bookkeeping of the loop (time.monotonic seconds)
         self._last_heard = 0.0
         """Last datagram from the autopilot."""
@@ -238,6 +221,10 @@ class LockstepServer:
         self.close()
 
     # ---- frames -------------------------------------------------------------------------------------
+    @property
+    def _frame_time_usec(self) -> int:
+        return self.protocol.time_usec
+
     def _build_frame(self) -> None:
         """Sample the sensors (once per frame) and encode the frame's datagram.
 
@@ -247,32 +234,23 @@ class LockstepServer:
         plant = self.plant
         readings = plant.sensors()
         state = plant.state
-        t = readings.time_usec
-        seq = self._seq
-        data = (encode_hil_sensor_values(sensor_values(readings, self._reset_flag), seq, SIM_SYSID, SIM_COMPID)
-                + encode_hil_state_quaternion_values(state_values(state, t, self.home), (seq + 1) & 0xFF, SIM_SYSID,
-                                                     SIM_COMPID))
-        if readings.gps is not None:
-            data += encode_hil_gps(gps_message(readings.gps), (seq + 2) & 0xFF, SIM_SYSID, SIM_COMPID)
-            self._seq = (seq + 3) & 0xFF
-        else:
-            self._seq = (seq + 2) & 0xFF
-        self._frame_time_usec = t
+        gps = readings.gps
+        self.protocol.encode_frame(sensor_values(readings, False), state_values(state, readings.time_usec, self.home),
+                                   gps_message(gps) if gps is not None else None)
         self._readings = readings
         self._state = state
-        self._datagram = data
 
     def _reset_plant(self) -> None:
         self.plant.reset()
         self.stats.resets += 1
-        self._reset_flag = True
+        self.protocol.request_reset()
         self._build_frame()
         log.info("plant reset: simulated time starts again at 0 (next frame flagged FIELDS_RESET)")
 
     def _send(self) -> None:
         assert self.peer is not None
         try:
-            self._sock.sendto(self._datagram, self.peer)
+            self._sock.sendto(self.protocol.datagram, self.peer)
         except OSError as exc:
             self.stats.send_errors += 1
             log.debug("send to %s failed: %s", _fmt_addr(self.peer), exc)
@@ -296,26 +274,9 @@ class LockstepServer:
                 continue
             self.peer = addr
             log.info("autopilot at %s", _fmt_addr(addr))
-            self._count_messages(decode(data, self.decode_stats), -1)
+            self.protocol.reply_to_current(decode(data, self.decode_stats))
             return True
         return False
-
-    def _count_messages(self, msgs: list[HilMessage], current_time_usec: int) -> HilActuatorControls | None:
-        """Classify decoded messages; the reply to the current frame, if any."""
-        reply = None
-        st = self.stats
-        for m in msgs:
-            if type(m) is HilActuatorControls:
-                t = m.time_usec
-                if t == current_time_usec and reply is None:
-                    reply = m
-                elif t <= current_time_usec:
-                    st.old_replies += 1
-                else:
-                    st.future_replies += 1
-            else:
-                st.unexpected += 1
-        return reply
 
     def run(self) -> str:
         """Serve until stopped or ``max_time_usec``; returns why it stopped ("stopped" or "max-time")."""
@@ -340,7 +301,7 @@ class LockstepServer:
                 self._on_foreign(addr, data, now)
                 continue
             self._last_heard = now
-            reply = self._count_messages(decode(data, ds), self._frame_time_usec)
+            reply = self.protocol.reply_to_current(decode(data, ds))
             if reply is None:
                 self._on_no_reply(now)
                 continue
@@ -389,20 +350,14 @@ class LockstepServer:
                         _fmt_addr(self.peer), now - self._frame_started, self._frame_time_usec / 1e6)
             self._stalled = False
         self._answered_once = True
-        controls = reply.controls
-        armed = bool(reply.mode & MODE_FLAG_SAFETY_ARMED)
+        commands, armed, finite = plant_commands(reply)
         if self.frame_log is not None:
             assert self._state is not None and self._readings is not None
-            self.frame_log.write(self._state, self._readings, controls, armed, self._reset_flag)
-        self._reset_flag = False
-        commands = controls[:4]
-        plant = self.plant
-        period = self.config.frame_period_usec
-        try:
-            plant.step(commands, armed, period)
-        except ValueError:  # NaN/inf commands (PX4 sends NaN for a stopped motor): read as 0
+            self.frame_log.write(self._state, self._readings, reply.controls, armed, self.protocol.frame_is_reset)
+        if not finite:  # NaN/inf commands (PX4 sends NaN for a stopped motor): read as 0
             self.stats.bad_commands += 1
-            plant.step(tuple(c if math.isfinite(c) else 0.0 for c in commands), armed, period)
+        plant = self.plant
+        plant.step(commands, armed, self.config.frame_period_usec)
         self.stats.frames += 1
         max_time = self.config.max_time_usec
         return max_time is not None and plant.time_usec >= max_time
@@ -426,7 +381,7 @@ class LockstepServer:
         old = self.peer
         self.peer = addr
         self.stats.peer_changes += 1
-        self.stats.unexpected += sum(1 for m in msgs if type(m) is not HilActuatorControls)
+        self.protocol.counts.unexpected += sum(1 for m in msgs if type(m) is not HilActuatorControls)
         if self.config.on_new_peer == "reset" and self.plant.time_usec > 0:
             log.warning("new autopilot at %s (%s went silent): resetting the plant", _fmt_addr(addr), _fmt_addr(old))
             self._reset_plant()
@@ -448,9 +403,9 @@ class LockstepServer:
 
     def summary(self) -> str:
         """One line of counters for the end of a run."""
-        st, ds = self.stats, self.decode_stats
+        st, ds, rc = self.stats, self.decode_stats, self.protocol.counts
         return (f"t={self.plant.time_usec / 1e6:.3f} s, {st.frames} frames, {st.resends} resends, "
-                f"{st.old_replies} old replies dropped, {st.future_replies} future replies ignored, "
-                f"{ds.malformed + (1 if ds.garbage_bytes else 0)} malformed, {ds.unknown_id + st.unexpected} other "
+                f"{rc.old_replies} old replies dropped, {rc.future_replies} future replies ignored, "
+                f"{ds.malformed + (1 if ds.garbage_bytes else 0)} malformed, {ds.unknown_id + rc.unexpected} other "
                 f"messages ignored, {st.foreign} foreign datagrams, {st.peer_changes} autopilot changes, "
                 f"{st.resets} resets")

@@ -1,7 +1,9 @@
 """The in-process runner: an autopilot flown against the plant without sockets, through the same frames as UDP.
 
 :class:`Runner` does, per frame, exactly what the lockstep server (:mod:`sitl.lockstep`) and the autopilot's
-simulator link (:mod:`autopilot.shell.sim_link`) do between them, in the same order, minus the sockets:
+simulator link (:mod:`autopilot.shell.sim_link`) do between them, in the same order, minus the sockets, with the
+same protocol object (:mod:`autopilot.hil.lockstep`: ``SimSide`` for the frames and the reset flag,
+``AutopilotSide`` for the replies):
 
   1. ``readings = plant.sensors()`` (once per frame: it advances the noise state), ``state = plant.state``;
   2. with ``codec=True`` (default), the datagram the server sends: HIL_SENSOR + HIL_STATE_QUATERNION
@@ -42,21 +44,9 @@ import numpy as np
 from autopilot.flight.core import AutopilotCore
 from autopilot.flight.param_table import make_param_store
 from autopilot.flight.script import ScriptedStart, load_script
-from autopilot.hil.codec import (
-    DecodeStats,
-    decode,
-    decode_frame,
-    encode_hil_actuator_controls,
-    encode_hil_gps,
-    encode_hil_sensor_values,
-    encode_hil_state_quaternion_values,
-)
-from autopilot.hil.records import (
-    FLAG_LOCKSTEP,
-    MODE_FLAG_SAFETY_ARMED,
-    HilActuatorControls,
-    SimFrame,
-)
+from autopilot.hil.codec import DecodeStats, decode, decode_frame
+from autopilot.hil.lockstep import SIM_COMPID, SIM_SYSID, AutopilotSide, SimSide, plant_commands, stamp_reply
+from autopilot.hil.records import HilActuatorControls, SimFrame
 from autopilot.mission.plan_file import load_plan
 from autopilot.model.frames import GeoPoint
 from autopilot.model.types import TrajectoryPoint, fast_init
@@ -66,9 +56,6 @@ from sitl.hil_frames import build_frame, gps_message, sensor_values, state_value
 from sitl.physics.plant import Plant, PlantConfig, PlantState
 from sitl.physics.sensors import SensorReadings
 
-SIM_SYSID = 1
-SIM_COMPID = 200
-"""The MAVLink ids the simulator sends with (the same as :mod:`sitl.lockstep`'s; they do not reach the log)."""
 AUTOPILOT_SYSID = 1
 AUTOPILOT_COMPID = 1
 """The ids of instance 0's autopilot (ARCHITECTURE.md: system id N + 1, component 1)."""
@@ -187,9 +174,10 @@ class Runner:
         self.codec = codec
         self.decode_stats = DecodeStats()
         self.frame_log: FrameLog | None = FrameLog(log_path) if log_path is not None else None
-        self._sim_seq = 0
-        self._ap_seq = 0
-        self._reset_flag = False
+        self.sim_side = SimSide(SIM_SYSID, SIM_COMPID)
+        self.autopilot_side = AutopilotSide(AUTOPILOT_SYSID, AUTOPILOT_COMPID)
+        """The two ends of the lockstep protocol (:mod:`autopilot.hil.lockstep`), as the server and the sim link
+        run them."""
 
     # ---- lifecycle ------------------------------------------------------------------------------------
     def close(self) -> None:
@@ -205,35 +193,39 @@ class Runner:
     def reset_plant(self) -> None:
         """Put the plant back at its initial state and t = 0; the next frame carries FIELDS_RESET."""
         self.plant.reset()
-        self._reset_flag = True
+        self.sim_side.request_reset()
 
     # ---- one frame ------------------------------------------------------------------------------------
-    def _frame_over_the_wire(self, state: PlantState, readings: SensorReadings, reset: bool) -> SimFrame:
-        """The frame as the autopilot decodes it from the server's datagram.
-
-        Encoded straight from :mod:`sitl.hil_frames`' field values, as :mod:`sitl.lockstep` does (the bytes
-        :func:`~sitl.hil_frames.build_frame`'s records encode to, without building those records first)."""
-        seq = self._sim_seq
-        t = readings.time_usec
-        data = (encode_hil_sensor_values(sensor_values(readings, reset), seq, SIM_SYSID, SIM_COMPID)
-                + encode_hil_state_quaternion_values(state_values(state, t, self.home), (seq + 1) & 0xFF, SIM_SYSID,
-                                                     SIM_COMPID))
-        if readings.gps is not None:
-            data += encode_hil_gps(gps_message(readings.gps), (seq + 2) & 0xFF, SIM_SYSID, SIM_COMPID)
-            self._sim_seq = (seq + 3) & 0xFF
-        else:
-            self._sim_seq = (seq + 2) & 0xFF
+    def _frame_over_the_wire(self, state: PlantState, readings: SensorReadings) -> SimFrame:
+        """The frame as the autopilot decodes it from the server's datagram (encoded by the protocol's
+        :class:`~autopilot.hil.lockstep.SimSide` from :mod:`sitl.hil_frames`' field values, as :mod:`sitl.lockstep`
+        does: the bytes :func:`~sitl.hil_frames.build_frame`'s records encode to)."""
+        gps = readings.gps
+        data = self.sim_side.encode_frame(sensor_values(readings, False),
+                                          state_values(state, readings.time_usec, self.home),
+                                          gps_message(gps) if gps is not None else None)
         frame = decode_frame(data, self.decode_stats)
         if frame is None:
-            raise RunnerError(f"the frame at t={t} us did not survive the codec round trip")
+            raise RunnerError(f"the frame at t={readings.time_usec} us did not survive the codec round trip")
         return frame
 
-    def _reply_over_the_wire(self, reply: HilActuatorControls) -> HilActuatorControls:
-        seq = self._ap_seq
-        self._ap_seq = (seq + 1) & 0xFF
-        msgs = decode(encode_hil_actuator_controls(reply, seq, AUTOPILOT_SYSID, AUTOPILOT_COMPID), self.decode_stats)
+    def _frame(self, state: PlantState, readings: SensorReadings) -> SimFrame:
+        """The next frame as the autopilot receives it (over the codec, or the records handed over)."""
+        if self.codec:
+            return self._frame_over_the_wire(state, readings)
+        return build_frame(state, readings, self.home, self.sim_side.take_reset())
+
+    def _answer(self, autopilot: Autopilot, frame: SimFrame) -> HilActuatorControls:
+        """The autopilot's reply to a new frame as the plant receives it: stamped by the protocol's
+        :class:`~autopilot.hil.lockstep.AutopilotSide` (and over the codec: float32 controls)."""
+        side = self.autopilot_side
+        side.receive(frame.time_usec, frame.is_reset)
+        reply = autopilot.step(frame)
+        if not self.codec:
+            return stamp_reply(reply, frame.time_usec)
+        msgs = decode(side.answer(reply), self.decode_stats)
         if len(msgs) != 1 or not isinstance(msgs[0], HilActuatorControls):
-            raise RunnerError(f"the reply at t={reply.time_usec} us did not survive the codec round trip")
+            raise RunnerError(f"the reply at t={frame.time_usec} us did not survive the codec round trip")
         return msgs[0]
 
     # ---- the loop -------------------------------------------------------------------------------------
@@ -244,13 +236,10 @@ class Runner:
         if not (math.isfinite(duration_s) and duration_s > 0.0):
             raise RunnerError(f"duration_s must be a finite number > 0, got {duration_s!r}")
         plant = self.plant
-        home = self.home
         period = self.frame_period_usec
         end_usec = plant.time_usec + max(1, round(duration_s * 1e6))
-        codec = self.codec
         frame_log = self.frame_log
         setpoint_of = _setpoint_source(autopilot)
-        step = autopilot.step
 
         times_usec: list[int] = []
         states: list[PlantState] = []
@@ -262,31 +251,17 @@ class Runner:
         while plant.time_usec < end_usec:
             readings = plant.sensors()
             state = plant.state
-            reset = self._reset_flag
-            if codec:
-                frame = self._frame_over_the_wire(state, readings, reset)
-            else:
-                frame = build_frame(state, readings, home, reset)
+            frame = self._frame(state, readings)
             t = frame.time_usec
-            reply = step(frame)
-            if reply.time_usec != t or not reply.flags & FLAG_LOCKSTEP:
-                reply = HilActuatorControls(t, reply.controls, reply.mode, reply.flags | FLAG_LOCKSTEP)
-            if codec:
-                reply = self._reply_over_the_wire(reply)
-            controls = reply.controls
-            armed = bool(reply.mode & MODE_FLAG_SAFETY_ARMED)
+            reply = self._answer(autopilot, frame)
+            commands, armed, finite = plant_commands(reply)
             if frame_log is not None:
-                frame_log.write(state, readings, controls, armed, reset)
-            self._reset_flag = False
-            commands = controls[:4]
-            try:
-                plant.step(commands, armed, period)
-            except ValueError:  # NaN/inf commands: a stopped motor, as the lockstep server reads them
-                plant.step(tuple(c if math.isfinite(c) else 0.0 for c in commands), armed, period)
+                frame_log.write(state, readings, reply.controls, armed, self.sim_side.frame_is_reset)
+            plant.step(commands, armed, period)
 
             times_usec.append(t)
             states.append(state)
-            cmds.append(commands)
+            cmds.append(commands if finite else reply.controls[:4])  # as answered (NaN kept)
             armed_l.append(armed)
             setpoints.append(setpoint_of())
             if on_frame is not None or stop is not None:

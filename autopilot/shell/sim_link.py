@@ -31,8 +31,9 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.hil.codec import DecodeStats, decode_frame, encode_hil_actuator_controls
-from autopilot.hil.records import FLAG_LOCKSTEP, HilActuatorControls, HilGps, SimFrame
+from autopilot.hil.codec import DecodeStats, decode_frame
+from autopilot.hil.lockstep import AutopilotSide, FrameKind
+from autopilot.hil.records import HilActuatorControls, HilGps, SimFrame
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +47,6 @@ SEVERITY_INFO = mavlink2.MAV_SEVERITY_INFO
 
 _RECV_BUFFER_BYTES = 1 << 20
 _MAX_DATAGRAM = 65535
-_ZERO_CONTROLS = (0.0,) * 16
 
 
 @dataclass(slots=True)
@@ -108,11 +108,9 @@ class SimLink:
         self._sock.setblocking(False)
         self._sock.connect(sockaddr)  # frames only from the simulator; one send() per reply
 
-        self._seq = 0
+        self.protocol = AutopilotSide(sysid, compid)
+        """The lockstep protocol's autopilot end: repeated frames, resets, reply stamping and encoding."""
         self._hello_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
-        self._last_time_usec = -1
-        self._last_reply: HilActuatorControls | None = None
-        self._last_reply_bytes = b""
         self.last_frame: SimFrame | None = None
         """The last new frame (its time is the autopilot's time)."""
         self.last_gps: HilGps | None = None
@@ -167,8 +165,40 @@ class SimLink:
                 log.warning("%s: a datagram without both HIL_SENSOR and HIL_STATE_QUATERNION was ignored "
                             "(further ones are only counted)", self.name)
             return False
+        self._on_frame(frame, now)
+        return True
+
+    def _on_frame(self, frame: SimFrame, now: float) -> None:
+        """Answer one frame: the previous reply to a repeat, else run the core once and send its reply."""
         if frame.gps is not None:
             self.last_gps = frame.gps
+        self._note_frame_arrival(frame, now)
+        protocol = self.protocol
+        kind = protocol.receive(frame.time_usec, frame.is_reset)
+        if kind is FrameKind.REPEAT:
+            self.stats.repeats += 1
+            self._send(protocol.last_reply_bytes)
+            return
+        if kind is FrameKind.RESET:
+            self.stats.resets += 1
+            why = "FIELDS_RESET" if frame.is_reset else "time went backwards"
+            self._report(SEVERITY_NOTICE, f"{self.name} reset ({why}: t {protocol.previous_time_usec * 1e-6:.3f} s "
+                                          f"-> {frame.time_usec * 1e-6:.3f} s); flight state reset")
+        self.last_frame = frame
+        self.stats.frames += 1
+        try:
+            reply = self._step(frame)
+        except Exception:
+            reply = self._fallback_reply(now)
+        try:
+            buf = protocol.answer(reply)
+        except Exception:  # a reply the codec cannot carry: never a crash of the flying process
+            log.exception("%s: cannot encode the reply %r", self.name, reply)
+            buf = protocol.answer(self._fallback_reply(now))
+        self._send(buf)
+
+    def _note_frame_arrival(self, frame: SimFrame, now: float) -> None:
+        """Wall-clock bookkeeping of a frame's arrival: the first one logged, frames resuming reported."""
         if self._stalled:
             self._stalled = False
             quiet = now - (self._last_frame_wall if self._last_frame_wall is not None else now)
@@ -177,50 +207,16 @@ class SimLink:
             log.info("%s: first frame (t=%.3f s)", self.name, frame.time_usec * 1e-6)
         self._last_frame_wall = now
 
-        t = frame.time_usec
-        if t == self._last_time_usec and self._last_reply_bytes:
-            stats.repeats += 1
-            self._send(self._last_reply_bytes)
-            return True
-        if self._last_time_usec >= 0 and (t < self._last_time_usec or frame.is_reset):
-            stats.resets += 1
-            why = "FIELDS_RESET" if frame.is_reset else "time went backwards"
-            self._report(SEVERITY_NOTICE, f"{self.name} reset ({why}: t {self._last_time_usec * 1e-6:.3f} s -> "
-                                          f"{t * 1e-6:.3f} s); flight state reset")
-        self._last_time_usec = t
-        self.last_frame = frame
-        stats.frames += 1
-        try:
-            reply = self._step(frame)
-            if reply.time_usec != t or not reply.flags & FLAG_LOCKSTEP:
-                reply = HilActuatorControls(t, reply.controls, reply.mode, reply.flags | FLAG_LOCKSTEP)
-        except Exception:
-            reply = self._fallback_reply(t, now)
-        self._last_reply = reply
-        seq = self._seq
-        self._seq = (seq + 1) & 0xFF
-        try:
-            buf = encode_hil_actuator_controls(reply, seq, self._sysid, self._compid)
-        except ValueError:
-            log.exception("%s: cannot encode the reply %r", self.name, reply)
-            reply = self._fallback_reply(t, now)
-            buf = encode_hil_actuator_controls(reply, seq, self._sysid, self._compid)
-        self._last_reply_bytes = buf
-        self._send(buf)
-        return True
-
-    def _fallback_reply(self, t: int, now: float) -> HilActuatorControls:
+    def _fallback_reply(self, now: float) -> HilActuatorControls:
         """The previous controls re-stamped (or motors off): used when the core raised on a frame."""
         self.stats.core_errors += 1
+        t = self.protocol.time_usec
         if now - self._core_error_report_wall >= self.report_interval_s:
             self._core_error_report_wall = now
             log.exception("flight core failed on the frame at t=%.3f s (%d failures so far); holding the "
                           "previous motor commands", t * 1e-6, self.stats.core_errors)
             self._report(SEVERITY_CRITICAL, f"flight core error at t={t * 1e-6:.3f} s")
-        prev = self._last_reply
-        if prev is None:
-            return HilActuatorControls(t, _ZERO_CONTROLS, 0, FLAG_LOCKSTEP)
-        return HilActuatorControls(t, prev.controls, prev.mode, prev.flags | FLAG_LOCKSTEP)
+        return self.protocol.fallback()
 
     def _send(self, buf: bytes) -> None:
         try:
@@ -245,7 +241,7 @@ class SimLink:
             self._stalled = True
             self._next_report = now + self.report_interval_s
             self._report(SEVERITY_WARNING, f"{self.name} quiet for {quiet:.1f} s (last frame t="
-                                           f"{self._last_time_usec * 1e-6:.3f} s); serving ground stations")
+                                           f"{self.protocol.time_usec * 1e-6:.3f} s); serving ground stations")
         elif self._stalled and now >= self._next_report:
             self._next_report = now + self.report_interval_s
             self._report(SEVERITY_WARNING, f"{self.name} quiet for {quiet:.0f} s")
