@@ -35,6 +35,9 @@ from autopilot.cli_args import int_in, positive
 if TYPE_CHECKING:
     from autopilot.flight.core import AutopilotCore
     from autopilot.flight.script import ScriptedStart
+    from autopilot.model.params import ParamStore
+    from autopilot.shell.loop import AutopilotShell, ShellConfig
+    from autopilot.shell.signing import SigningManager
 
 PROG = "python -m autopilot"
 log = logging.getLogger("autopilot")
@@ -187,16 +190,38 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here so that --help and argument errors stay fast.
+    from autopilot.shell.endpoints import EndpointError
+    from autopilot.shell.loop import AutopilotShell, FrameHook
+
+    core, store = _build_core(args)
+    signing = _signing_manager(args)
+    before_step: FrameHook | None = None
+    if args.mission is not None or args.script is not None:
+        before_step = _scripted_start(core, args.mission, args.script)
+    config = _shell_config(args)
+    if args.pin_cpu is not None:
+        _pin_cpu(args.pin_cpu)
+    try:
+        shell = AutopilotShell(config, core, store, before_step=before_step)
+    except (EndpointError, OSError) as exc:
+        raise UsageError(str(exc.strerror or exc) if isinstance(exc, EndpointError) else str(exc)) from None
+    shell.hub.set_signing(signing)
+    if signing.active:
+        log.info("message signing on (key from %s) on %s; unsigned frames %s", signing.key_source,
+                 ", ".join(signing.options.signed_links),
+                 "accepted" if args.signing_allow_unsigned else "rejected (except RADIO_STATUS)")
+    _serve(shell)
+    return 0
+
+
+def _build_core(args: argparse.Namespace) -> tuple[AutopilotCore, ParamStore]:
+    """The flight core with its airframe, controller and parameters (``--params`` loaded when it exists)."""
     from autopilot.control import CONTROLLER_NAMES
     from autopilot.flight.core import AutopilotCore
     from autopilot.flight.param_table import make_param_store
     from autopilot.model.vehicle import AirframeError, load_airframe
-    from autopilot.shell.endpoints import EndpointError
-    from autopilot.shell.loop import AutopilotShell, FrameHook, ShellConfig
     from autopilot.shell.param_file import ParamFileError, load_params
-    from autopilot.shell.signing import ENDPOINT_KINDS, SigningKeyError, SigningManager, SigningOptions
 
-    n = args.instance
     if args.controller not in CONTROLLER_NAMES:
         raise UsageError(f"argument --controller: unknown controller {args.controller!r}; choose one of "
                          f"{', '.join(CONTROLLER_NAMES)}")
@@ -211,9 +236,15 @@ def run(args: argparse.Namespace) -> int:
         except (OSError, ParamFileError) as exc:
             raise UsageError(f"argument --params: {exc}") from None
         log.info("parameters: %d values loaded from %s", applied, args.params)
-    core = AutopilotCore(airframe, store, controller=args.controller)
+    return AutopilotCore(airframe, store, controller=args.controller), store
+
+
+def _signing_manager(args: argparse.Namespace) -> SigningManager:
+    """Message signing as the ``--signing-*`` options ask."""
+    from autopilot.shell.signing import ENDPOINT_KINDS, SigningKeyError, SigningManager, SigningOptions
+
     try:
-        signing = SigningManager(SigningOptions(
+        return SigningManager(SigningOptions(
             key=args.signing_key, key_file=args.signing_key_file,
             timestamp_file=SigningOptions.default_timestamp_file(args.signing_key_file, args.params),
             allow_unsigned=args.signing_allow_unsigned,
@@ -222,11 +253,13 @@ def run(args: argparse.Namespace) -> int:
     except SigningKeyError as exc:
         raise UsageError(f"argument --signing-key-file: {exc}") from None
 
-    before_step: FrameHook | None = None
-    if args.mission is not None or args.script is not None:
-        before_step = _scripted_start(core, args.mission, args.script)
 
-    config = ShellConfig(
+def _shell_config(args: argparse.Namespace) -> ShellConfig:
+    """The I/O shell's addresses and timeouts: ARCHITECTURE.md's defaults for instance N, or the options'."""
+    from autopilot.shell.loop import ShellConfig
+
+    n = args.instance
+    return ShellConfig(
         sysid=n + 1, compid=1,
         sim_address=args.sim if args.sim is not None else ("127.0.0.1", SIM_PORT_BASE + n),
         outs=resolve_outs(n, args.out, not args.no_default_outs),
@@ -237,25 +270,22 @@ def run(args: argparse.Namespace) -> int:
         params_path=args.params,
         stall_timeout_s=args.stall_timeout,
     )
-    if args.pin_cpu is not None:
-        try:
-            available = sorted(os.sched_getaffinity(0))
-            if args.pin_cpu not in available:
-                raise UsageError(f"argument --pin-cpu: {args.pin_cpu} is not one of the CPUs this process may use "
-                                 f"{available}")
-            os.sched_setaffinity(0, {args.pin_cpu})
-        except OSError as exc:
-            raise UsageError(f"argument --pin-cpu: {exc}") from None
-    try:
-        shell = AutopilotShell(config, core, store, before_step=before_step)
-    except (EndpointError, OSError) as exc:
-        raise UsageError(str(exc.strerror or exc) if isinstance(exc, EndpointError) else str(exc)) from None
-    shell.hub.set_signing(signing)
-    if signing.active:
-        log.info("message signing on (key from %s) on %s; unsigned frames %s", signing.key_source,
-                 ", ".join(signing.options.signed_links),
-                 "accepted" if args.signing_allow_unsigned else "rejected (except RADIO_STATUS)")
 
+
+def _pin_cpu(cpu: int) -> None:
+    """``--pin-cpu``: run on that CPU only."""
+    try:
+        available = sorted(os.sched_getaffinity(0))
+        if cpu not in available:
+            raise UsageError(f"argument --pin-cpu: {cpu} is not one of the CPUs this process may use "
+                             f"{available}")
+        os.sched_setaffinity(0, {cpu})
+    except OSError as exc:
+        raise UsageError(f"argument --pin-cpu: {exc}") from None
+
+
+def _serve(shell: AutopilotShell) -> None:
+    """Run the shell until SIGINT/SIGTERM; then save, close and log the run's counters."""
     def stop(signum: int, _frame: FrameType | None) -> None:
         log.info("%s: stopping", signal.Signals(signum).name)
         shell.request_stop()
@@ -279,7 +309,6 @@ def run(args: argparse.Namespace) -> int:
                  "rejected by signing %d",
                  s.frames, s.repeats, s.resets, s.core_errors, cpu_s, per_frame_us,
                  shell.dispatcher.commands_acked, t.messages, t.bad_data, t.unknown, t.foreign, t.signing_rejected)
-    return 0
 
 
 def _scripted_start(core: AutopilotCore, mission: Path | None, script: Path | None) -> ScriptedStart:

@@ -22,13 +22,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
 from autopilot.cli_args import int_in, number_in, positive
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Vec3
 from autopilot.model.vehicle import AirframeError, load_airframe
+
+if TYPE_CHECKING:
+    from sitl.physics.plant import PlantConfig
 
 PROG = "python -m sitl"
 log = logging.getLogger("sitl")
@@ -146,18 +149,10 @@ def frame_period_usec(frame_rate_hz: float, physics_rate_hz: float) -> int:
     return round(frame)
 
 
-def run_serve(args: argparse.Namespace) -> int:
-    # imported here: `python -m sitl demo` and `--help` need none of it
-    from sitl.framelog import FrameLog
-    from sitl.lockstep import SIM_PORT_BASE, LockstepConfig, LockstepServer, pin_to_cpu
-    from sitl.physics.plant import Gust, Plant, PlantConfig, WindConfig
+def _plant_config(args: argparse.Namespace) -> PlantConfig:
+    """The plant's configuration from the wind, noise, physics-rate and home options."""
+    from sitl.physics.plant import Gust, PlantConfig, WindConfig
 
-    try:
-        airframe = load_airframe(args.airframe)
-    except AirframeError as exc:
-        raise UsageError(f"argument --airframe: {exc}") from None
-    period_usec = frame_period_usec(args.frame_rate, args.physics_rate)
-    port = args.port if args.port is not None else SIM_PORT_BASE + args.instance
     try:
         wind = WindConfig(
             mean_ned_m_s=args.wind,
@@ -168,10 +163,24 @@ def run_serve(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f"wind options: {exc}") from None
     try:
-        plant_config = PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind,
-                                   home=args.home)
+        return PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind, home=args.home)
     except ValueError as exc:
         raise UsageError(f"plant options: {exc}") from None
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    # imported here: `python -m sitl demo` and `--help` need none of it
+    from sitl.framelog import FrameLog
+    from sitl.lockstep import SIM_PORT_BASE, LockstepConfig, LockstepServer, pin_to_cpu
+    from sitl.physics.plant import Plant
+
+    try:
+        airframe = load_airframe(args.airframe)
+    except AirframeError as exc:
+        raise UsageError(f"argument --airframe: {exc}") from None
+    period_usec = frame_period_usec(args.frame_rate, args.physics_rate)
+    port = args.port if args.port is not None else SIM_PORT_BASE + args.instance
+    plant_config = _plant_config(args)
     config = LockstepConfig(
         host=args.bind, port=port, frame_period_usec=period_usec, timeout_s=args.timeout_ms / 1000.0,
         speed=args.speed, max_time_usec=None if args.max_time is None else max(1, round(args.max_time * 1e6)),

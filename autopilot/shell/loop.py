@@ -82,6 +82,36 @@ FrameHook = Callable[[SimFrame], None]
 """Called with each new frame before the core steps (the scripted start applies timed commands)."""
 
 
+def _frame_step(core: AutopilotCore, before_step: FrameHook | None) -> Callable[[SimFrame], HilActuatorControls]:
+    """What the sim link runs on each new frame: ``before_step(frame)`` (if any), then ``core.step(frame)``."""
+    if before_step is None:
+        return core.step
+    core_step = core.step
+
+    def step(frame: SimFrame) -> HilActuatorControls:
+        before_step(frame)
+        return core_step(frame)
+
+    return step
+
+
+def _open_endpoints(config: ShellConfig) -> list[Endpoint]:
+    """The ground-station endpoints (UDP outs, the UDP server, serial); on an OSError those opened are closed."""
+    endpoints: list[Endpoint] = []
+    try:
+        for target in config.outs:
+            endpoints.append(UdpOutEndpoint(target, config.bind_host))
+        if config.gcs_port is not None:
+            endpoints.append(UdpServerEndpoint(config.bind_host, config.gcs_port))
+        if config.serial is not None:
+            endpoints.append(SerialEndpoint(*config.serial))
+    except OSError:
+        for ep in endpoints:
+            ep.close()
+        raise
+    return endpoints
+
+
 class AutopilotShell:
     """Everything around the core, driven by :meth:`run` (one thread)."""
 
@@ -95,29 +125,11 @@ class AutopilotShell:
         self._stop = False
         self.factory = MessageFactory(config.sysid, config.compid)
 
-        step: Callable[[SimFrame], HilActuatorControls]
-        if before_step is None:
-            step = core.step
-        else:
-            core_step = core.step
-
-            def step(frame: SimFrame) -> HilActuatorControls:
-                before_step(frame)
-                return core_step(frame)
-
-        self.sim = SimLink(config.sim_address, step, config.sysid, config.compid, self.report, now,
-                           stall_timeout_s=config.stall_timeout_s)
-        endpoints: list[Endpoint] = []
+        self.sim = SimLink(config.sim_address, _frame_step(core, before_step), config.sysid, config.compid,
+                           self.report, now, stall_timeout_s=config.stall_timeout_s)
         try:
-            for target in config.outs:
-                endpoints.append(UdpOutEndpoint(target, config.bind_host))
-            if config.gcs_port is not None:
-                endpoints.append(UdpServerEndpoint(config.bind_host, config.gcs_port))
-            if config.serial is not None:
-                endpoints.append(SerialEndpoint(*config.serial))
+            endpoints = _open_endpoints(config)
         except OSError:
-            for ep in endpoints:
-                ep.close()
             self.sim.close()
             raise
         self.endpoints = endpoints
