@@ -111,11 +111,39 @@ class GeometricController:
                saturation: Saturation = NO_SATURATION) -> Wrench:
         check_dt(dt_s)
         self._sync()
+        fn, fe, fd, fnorm = self._desired_force(state, setpoint)
+        b3d: Vec3 = (-fn / fnorm, -fe / fnorm, -fd / fnorm)
+
+        # ---- attitude of the vehicle --------------------------------------------------------------------
+        qw, qx, qy, qz = state.q_ned_frd
+        r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
+        r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
+        r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+        thrust = max(0.0, -(fn * r02 + fe * r12 + fd * r22))                          # f = -F_des . R e3
+
+        # ---- desired attitude Rd = [b1d b2d b3d] ------------------------------------------------------
+        cy, sy = math.cos(setpoint.yaw_rad), math.sin(setpoint.yaw_rad)
+        b1c: Vec3 = (cy, sy, 0.0)
+        c = _cross(b3d, b1c)
+        cn = math.sqrt(_dot(c, c))
+        if cn < 1e-6:                    # b3d along b1c (a 90 deg tilt): keep the heading from the vehicle
+            b1c = (r00, r10, r20)
+            c = _cross(b3d, b1c)
+            cn = max(math.sqrt(_dot(c, c)), 1e-9)
+        b2d: Vec3 = (c[0] / cn, c[1] / cn, c[2] / cn)
+        b1d = _cross(b2d, b3d)
+        self.last_rd = (b1d, b2d, b3d)
+        self.last_omega_d, self.last_omega_d_dot = self._feed_forward(setpoint, fnorm, (b1d, b2d, b3d), b1c, c, cn,
+                                                                      cy, sy)
+        rot = ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22))
+        return Wrench(thrust_n=thrust, torque_frd_nm=self._torque(state, rot, (b1d, b2d, b3d)))
+
+    def _desired_force(self, state: VehicleState, sp: TrajectoryPoint) -> tuple[float, float, float, float]:
+        """F_des (NED, N), tilt-limited and never pointing down, and its norm."""
         gn = self._gains
         m = self._model.mass_kg
-        jx, jy, jz = self._model.inertia_kg_m2
         g = GRAVITY_M_S2
-        x, v, sp = state.pos_ned_m, state.vel_ned_m_s, setpoint
+        x, v = state.pos_ned_m, state.vel_ned_m_s
         drag = self._model.linear_drag_n_s_m                  # nominal drag at v_des, fed forward with d
         dn, de, dd = (self._dist[0] - drag * sp.vel_ned_m_s[0], self._dist[1] - drag * sp.vel_ned_m_s[1],
                       self._dist[2])
@@ -132,30 +160,14 @@ class GeometricController:
             fn *= fh_max / fh
             fe *= fh_max / fh
         fnorm = math.sqrt(fn * fn + fe * fe + fd * fd)
-        b3d: Vec3 = (-fn / fnorm, -fe / fnorm, -fd / fnorm)
+        return fn, fe, fd, fnorm
 
-        # ---- attitude of the vehicle --------------------------------------------------------------------
-        qw, qx, qy, qz = state.q_ned_frd
-        r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
-        r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
-        r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
-        thrust = max(0.0, -(fn * r02 + fe * r12 + fd * r22))                          # f = -F_des . R e3
-
-        # ---- desired attitude Rd = [b1d b2d b3d] ------------------------------------------------------
-        cy, sy = math.cos(sp.yaw_rad), math.sin(sp.yaw_rad)
-        b1c: Vec3 = (cy, sy, 0.0)
-        c = _cross(b3d, b1c)
-        cn = math.sqrt(_dot(c, c))
-        if cn < 1e-6:                    # b3d along b1c (a 90 deg tilt): keep the heading from the vehicle
-            b1c = (r00, r10, r20)
-            c = _cross(b3d, b1c)
-            cn = max(math.sqrt(_dot(c, c)), 1e-9)
-        b2d: Vec3 = (c[0] / cn, c[1] / cn, c[2] / cn)
-        b1d = _cross(b2d, b3d)
-        self.last_rd = (b1d, b2d, b3d)
-
-        # ---- feed-forward Om_d, Om_d_dot (desired body frame) from jerk, snap and yaw derivatives -------
-        f_ff = fnorm
+    def _feed_forward(self, sp: TrajectoryPoint, f_ff: float, rd: tuple[Vec3, Vec3, Vec3], b1c: Vec3, c: Vec3,
+                      cn: float, cy: float, sy: float) -> tuple[Vec3, Vec3]:
+        """Feed-forward Om_d, Om_d_dot (desired body frame) from jerk, snap and yaw derivatives."""
+        b1d, b2d, b3d = rd
+        m = self._model.mass_kg
+        drag = self._model.linear_drag_n_s_m
         j, s = sp.jerk_ned_m_s3, sp.snap_ned_m_s4
         if drag:
             kdm = drag / m
@@ -188,9 +200,16 @@ class GeometricController:
         wddz = -(_dot(b1d_d, c_d) + _dot(b1d, c_dd)) / cn + b1_c_d * _dot(c, c_d) / (cn * cn * cn)
         wddx = -(_dot(b2d, b3_dd) - wdz * wdy)
         wddy = _dot(b1d, b3_dd) - wdz * wdx
-        self.last_omega_d = (wdx, wdy, wdz)
-        self.last_omega_d_dot = (wddx, wddy, wddz)
+        return (wdx, wdy, wdz), (wddx, wddy, wddz)
 
+    def _torque(self, state: VehicleState, rot: tuple[Vec3, Vec3, Vec3], rd: tuple[Vec3, Vec3, Vec3]) -> Vec3:
+        """The body torque from the attitude and rate errors and the feed-forward (the last Om_d, Om_d_dot)."""
+        gn = self._gains
+        jx, jy, jz = self._model.inertia_kg_m2
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
+        b1d, b2d, b3d = rd
+        wdx, wdy, wdz = self.last_omega_d
+        wddx, wddy, wddz = self.last_omega_d_dot
         # ---- errors: e_R = 1/2 vee(Rd^T R - R^T Rd), e_Om = Om - R^T Rd Om_d ---------------------------
         # M = Rd^T R: M_ij = bid . (column j of R)
         col0: Vec3 = (r00, r10, r20)
@@ -221,4 +240,4 @@ class GeometricController:
         tx = jx * (-gn.kr_rp * erx - gn.kw_rp * ewx) + (jz - jy) * q * r - jx * (hx - odd[0])
         ty = jy * (-gn.kr_rp * ery - gn.kw_rp * ewy) + (jx - jz) * r * p - jy * (hy - odd[1])
         tz = jz * (-gn.kr_yaw * erz - gn.kw_yaw * ewz) + (jy - jx) * p * q - jz * (hz - odd[2])
-        return Wrench(thrust_n=thrust, torque_frd_nm=(tx, ty, tz))
+        return (tx, ty, tz)
