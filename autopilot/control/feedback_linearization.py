@@ -54,7 +54,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from autopilot.control.base import NominalModel, check_dt, check_force
-from autopilot.model.frames import GRAVITY_M_S2, Vec3
+from autopilot.model.frames import GRAVITY_M_S2, Quat, Vec3
 from autopilot.model.params import ParamSpec, ParamStore
 from autopilot.model.types import NO_SATURATION, Saturation, TrajectoryPoint, VehicleState, Wrench
 
@@ -168,28 +168,13 @@ def tilt_feedforward(acc_ned: Vec3, jerk_ned: Vec3, snap_ned: Vec3, yaw: float, 
     return phi, phi_d, phi_dd, theta, theta_d, theta_dd
 
 
-def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGains,
-                         alpha: tuple[float, float, float, float, float], dist_ned_n: Vec3,
-                         drag_n_s_m: float = 0.0) -> LawTerms:
-    """Eqs. 9-15 with the model ``alpha = [m, I_roll, I_pitch, I_yaw, m r]`` (eq. 7): u = M(q) v + g(q).
-
-    ``dist_ned_n`` is the external force to cancel; ``drag_n_s_m`` adds the nominal drag at the setpoint
-    velocity, ``-drag * v_des`` (horizontal), to it (and its derivatives to the tilt feed-forward).
-    """
-    m, ixx, iyy, izz, mr = alpha
-    g = GRAVITY_M_S2
-    pn, pe, pd = state.pos_ned_m
-    vn, ve, vd = state.vel_ned_m_s
-    qw, qx, qy, qz = state.q_ned_frd
-    p, q, r = state.rate_frd_rad_s
-    # The setpoint and gains unpacked once (local variables: the 500 Hz path).
-    pdn, pde, pdd = sp.pos_ned_m
-    vdn, vde, vdd = sp.vel_ned_m_s
-    adn, ade, add = sp.acc_ned_m_s2
-    yaw_des, yaw_rate_des, yaw_acc_des = sp.yaw_rad, sp.yaw_rate_rad_s, sp.yaw_acc_rad_s2
-    kp_xy, kd_xy, kp_rp, kd_rp = gains.kp_xy, gains.kd_xy, gains.kp_rp, gains.kd_rp
+def _euler_with_rates(q_ned_frd: Quat, p: float, q: float, r: float) -> tuple[float, float, float, float, float,
+                                                                           float, float, float, float, float]:
+    """ZYX Euler angles and their rates from the attitude and body rates (frames.euler_from_quat and
+    frames.euler_rates_from_body_rates, inlined for the 500 Hz loop): phi, theta, psi, sin/cos phi, sin/cos theta,
+    phi_d, theta_d, psi_d."""
     sin, cos, atan2 = math.sin, math.cos, math.atan2
-    # ZYX Euler angles (frames.euler_from_quat, inlined for the 500 Hz loop)
+    qw, qx, qy, qz = q_ned_frd
     phi = atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     s_th = 2.0 * (qw * qy - qz * qx)
     theta = math.copysign(math.pi / 2.0, s_th) if abs(s_th) >= 1.0 else math.asin(s_th)
@@ -198,20 +183,24 @@ def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGain
     sth, cth = sin(theta), cos(theta)
     cth_safe = cth if abs(cth) > 1e-6 else math.copysign(1e-6, cth)
     tth = sth / cth_safe
-    # Euler rates from body rates (frames.euler_rates_from_body_rates)
     phi_d = p + (q * sphi + r * cphi) * tth
     theta_d = q * cphi - r * sphi
     psi_d = (q * sphi + r * cphi) / cth_safe
-    dn, de, dd = dist_ned_n[0] - drag_n_s_m * vdn, dist_ned_n[1] - drag_n_s_m * vde, dist_ned_n[2]
+    return phi, theta, psi, sphi, cphi, sth, cth, phi_d, theta_d, psi_d
 
-    # ---- the paper's z is up: altitude h = -down, converted here, once -------------------------------
-    h, h_d = -pd, -vd
-    h_des, h_d_des, h_dd_des = -pdd, -vdd, -add
-    e_h, e_hd = h - h_des, h_d - h_d_des
-    v_h = h_dd_des - gains.kp_z * e_h - gains.kd_z * e_hd                        # eq. 11, row z
-    w_up = g + v_h + dd / m                       # upward specific force the thrust must give (+ disturbance)
-    w_up = max(w_up, _MIN_UP_ACCEL_M_S2)
 
+def _desired_tilt(state: VehicleState, sp: TrajectoryPoint, gains: FLGains, m: float, w_up: float, psi: float,
+                  dist: Vec3, drag_n_s_m: float) -> tuple[float, float, float, float, float, float]:
+    """The horizontal PD (eqs. 14-15, NED) as a desired roll and pitch (eqs. 12-13) with their feed-forward
+    derivatives: phi_des, theta_des, phi_d_des, phi_dd_des, theta_d_des, theta_dd_des."""
+    sin, cos, atan2 = math.sin, math.cos, math.atan2
+    pn, pe, _ = state.pos_ned_m
+    vn, ve, _ = state.vel_ned_m_s
+    pdn, pde, _ = sp.pos_ned_m
+    vdn, vde, _ = sp.vel_ned_m_s
+    adn, ade, add = sp.acc_ned_m_s2
+    kp_xy, kd_xy = gains.kp_xy, gains.kd_xy
+    dn, de, dd = dist
     # ---- horizontal PD, eqs. 14-15, in NED ---------------------------------------------------------
     a_n = adn - kp_xy * (pn - pdn) - kd_xy * (vn - vdn) - dn / m
     a_e = ade - kp_xy * (pe - pde) - kd_xy * (ve - vde) - de / m
@@ -234,7 +223,43 @@ def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGain
         jerk = (jerk[0] + kdm * adn, jerk[1] + kdm * ade, jerk[2])
         snap = (snap[0] + kdm * sp.jerk_ned_m_s3[0], snap[1] + kdm * sp.jerk_ned_m_s3[1], snap[2])
     _, phi_d_des, phi_dd_des, _, theta_d_des, theta_dd_des = tilt_feedforward(
-        ff_acc, jerk, snap, psi, yaw_rate_des, yaw_acc_des)
+        ff_acc, jerk, snap, psi, sp.yaw_rate_rad_s, sp.yaw_acc_rad_s2)
+    return phi_des, theta_des, phi_d_des, phi_dd_des, theta_d_des, theta_dd_des
+
+
+
+def inverse_dynamics_law(state: VehicleState, sp: TrajectoryPoint, gains: FLGains,
+                         alpha: tuple[float, float, float, float, float], dist_ned_n: Vec3,
+                         drag_n_s_m: float = 0.0) -> LawTerms:
+    """Eqs. 9-15 with the model ``alpha = [m, I_roll, I_pitch, I_yaw, m r]`` (eq. 7): u = M(q) v + g(q).
+
+    ``dist_ned_n`` is the external force to cancel; ``drag_n_s_m`` adds the nominal drag at the setpoint
+    velocity, ``-drag * v_des`` (horizontal), to it (and its derivatives to the tilt feed-forward).
+    """
+    m, ixx, iyy, izz, mr = alpha
+    g = GRAVITY_M_S2
+    pd = state.pos_ned_m[2]
+    vd = state.vel_ned_m_s[2]
+    p, q, r = state.rate_frd_rad_s
+    # The setpoint and gains unpacked once (local variables: the 500 Hz path).
+    pdd = sp.pos_ned_m[2]
+    vdn, vde, vdd = sp.vel_ned_m_s
+    add = sp.acc_ned_m_s2[2]
+    yaw_des, yaw_rate_des, yaw_acc_des = sp.yaw_rad, sp.yaw_rate_rad_s, sp.yaw_acc_rad_s2
+    kp_rp, kd_rp = gains.kp_rp, gains.kd_rp
+    phi, theta, psi, sphi, cphi, sth, cth, phi_d, theta_d, psi_d = _euler_with_rates(state.q_ned_frd, p, q, r)
+    dn, de, dd = dist_ned_n[0] - drag_n_s_m * vdn, dist_ned_n[1] - drag_n_s_m * vde, dist_ned_n[2]
+
+    # ---- the paper's z is up: altitude h = -down, converted here, once -------------------------------
+    h, h_d = -pd, -vd
+    h_des, h_d_des, h_dd_des = -pdd, -vdd, -add
+    e_h, e_hd = h - h_des, h_d - h_d_des
+    v_h = h_dd_des - gains.kp_z * e_h - gains.kd_z * e_hd                        # eq. 11, row z
+    w_up = g + v_h + dd / m                       # upward specific force the thrust must give (+ disturbance)
+    w_up = max(w_up, _MIN_UP_ACCEL_M_S2)
+
+    phi_des, theta_des, phi_d_des, phi_dd_des, theta_d_des, theta_dd_des = _desired_tilt(
+        state, sp, gains, m, w_up, psi, (dn, de, dd), drag_n_s_m)
 
     # ---- attitude PD, eq. 11 rows phi, theta, psi ------------------------------------------------------
     e_phi, e_phid = phi - phi_des, phi_d - phi_d_des
