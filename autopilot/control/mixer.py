@@ -29,6 +29,7 @@ differs from the demand, and ``MixerOutput.achieved`` is the wrench the thrusts 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -166,76 +167,12 @@ class Mixer:
         f_hi = self.thrust_max_n
         ct, cx, cy, cz, inv = self._col_t, self._col_x, self._col_y, self._col_z, self._inv_ct
         r = range(4)
-        # 1. roll/pitch part, scaled by k in [0, 1] so that some collective fits it (m = 0):
-        #    need f_lo inv_i - k u_i <= f_hi inv_j - k u_j for all i, j (u = d inv)
-        d = [tx * cx[i] + ty * cy[i] for i in r]
-        u = [d[i] * inv[i] for i in r]
-        k = 1.0
-        eps = 1e-12 * max(abs(u[0]), abs(u[1]), abs(u[2]), abs(u[3]))    # slopes that differ by rounding only
-        for i in r:
-            for j in r:
-                coef = u[j] - u[i]
-                if coef > eps:
-                    rhs = f_hi * inv[j] - f_lo * inv[i]
-                    if k * coef > rhs:
-                        k = max(0.0, rhs / coef)
-        if k < 1.0:
-            d = [k * v for v in d]
+        d = _scaled_roll_pitch(tx, ty, cx, cy, inv, f_lo, f_hi)
         lo = [(f_lo - d[i]) * inv[i] for i in r]
         hi = [(f_hi - d[i]) * inv[i] for i in r]
         y = [tz * cz[i] for i in r]
         yb = [y[i] * inv[i] for i in r]
-        # 2. the largest yaw fraction for which some collective fits: lo_i - m yb_i <= hi_j - m yb_j
-        m_feas = 1.0
-        eps = 1e-12 * max(abs(yb[0]), abs(yb[1]), abs(yb[2]), abs(yb[3]))
-        for i in r:
-            for j in r:
-                coef = yb[j] - yb[i]
-                if coef > eps:
-                    rhs = hi[j] - lo[i]
-                    if m_feas * coef > rhs:
-                        m_feas = max(0.0, rhs / coef)
-        # 3. the collective: the demand itself if it fits with some m in [0, m_feas] ...
-        m_a, m_b = 0.0, m_feas
-        for i in r:
-            if yb[i] > 0.0:
-                m_b = min(m_b, (hi[i] - thrust) / yb[i])
-                m_a = max(m_a, (lo[i] - thrust) / yb[i])
-            elif yb[i] < 0.0:
-                m_b = min(m_b, (lo[i] - thrust) / yb[i])
-                m_a = max(m_a, (hi[i] - thrust) / yb[i])
-            elif not lo[i] <= thrust <= hi[i]:
-                m_a, m_b = 1.0, 0.0
-        if m_a <= m_b + 1e-12:          # (a tolerance: at k < 1 the reachable set is a segment, m_a = m_b)
-            s, m = thrust, max(m_a, m_b)
-        else:
-            # ... else the nearest reachable one: s_hi(m) = min_i(hi_i - m yb_i) is concave and
-            # s_lo(m) = max_i(lo_i - m yb_i) convex, piecewise linear; their extremes over [0, m_feas] lie at the
-            # ends or where two lines cross. T above s_hi(0) means it is above every reachable collective.
-            too_high = thrust > min(hi)
-            a_ = hi if too_high else lo
-            cands = [0.0, m_feas]
-            for i in r:
-                for j in range(i + 1, 4):
-                    db = yb[i] - yb[j]
-                    if db != 0.0:
-                        mc = (a_[i] - a_[j]) / db
-                        if 0.0 < mc < m_feas:
-                            cands.append(mc)
-            if too_high:
-                s = max(min(hi[i] - mc * yb[i] for i in r) for mc in cands)
-            else:
-                s = min(max(lo[i] - mc * yb[i] for i in r) for mc in cands)
-            # 4. then as much yaw as fits at that collective
-            m_lo, m = 0.0, m_feas
-            for i in r:
-                if yb[i] > 0.0:
-                    m = min(m, (hi[i] - s) / yb[i])
-                    m_lo = max(m_lo, (lo[i] - s) / yb[i])
-                elif yb[i] < 0.0:
-                    m = min(m, (lo[i] - s) / yb[i])
-                    m_lo = max(m_lo, (hi[i] - s) / yb[i])
-            m = max(m, m_lo, 0.0)      # m >= m_lo up to rounding: the collective was chosen reachable
+        s, m = _collective_and_yaw(thrust, lo, hi, yb, _max_yaw_fraction(lo, hi, yb))
         f = [s * ct[i] + d[i] + m * y[i] for i in r]
         thrusts = (min(f_hi, max(f_lo, f[0])), min(f_hi, max(f_lo, f[1])),
                    min(f_hi, max(f_lo, f[2])), min(f_hi, max(f_lo, f[3])))
@@ -253,3 +190,91 @@ class Mixer:
         commands = (self._command(thrusts[0]), self._command(thrusts[1]), self._command(thrusts[2]),
                     self._command(thrusts[3]))
         return MixerOutput(commands=commands, thrusts_n=thrusts, achieved=achieved, saturation=saturation)
+
+
+def _scaled_roll_pitch(tx: float, ty: float, cx: Sequence[float], cy: Sequence[float], inv: Sequence[float],
+                       f_lo: float, f_hi: float) -> list[float]:
+    """Step 1 of :meth:`Mixer._desaturate`: the roll/pitch part ``d`` of the motor thrusts, scaled down as far as
+    needed for some collective to fit it."""
+    r = range(4)
+    # 1. roll/pitch part, scaled by k in [0, 1] so that some collective fits it (m = 0):
+    #    need f_lo inv_i - k u_i <= f_hi inv_j - k u_j for all i, j (u = d inv)
+    d = [tx * cx[i] + ty * cy[i] for i in r]
+    u = [d[i] * inv[i] for i in r]
+    k = 1.0
+    eps = 1e-12 * max(abs(u[0]), abs(u[1]), abs(u[2]), abs(u[3]))    # slopes that differ by rounding only
+    for i in r:
+        for j in r:
+            coef = u[j] - u[i]
+            if coef > eps:
+                rhs = f_hi * inv[j] - f_lo * inv[i]
+                if k * coef > rhs:
+                    k = max(0.0, rhs / coef)
+    if k < 1.0:
+        d = [k * v for v in d]
+    return d
+
+
+def _max_yaw_fraction(lo: list[float], hi: list[float], yb: list[float]) -> float:
+    """Step 2: the largest yaw fraction for which some collective fits."""
+    r = range(4)
+    # lo_i - m yb_i <= hi_j - m yb_j
+    m_feas = 1.0
+    eps = 1e-12 * max(abs(yb[0]), abs(yb[1]), abs(yb[2]), abs(yb[3]))
+    for i in r:
+        for j in r:
+            coef = yb[j] - yb[i]
+            if coef > eps:
+                rhs = hi[j] - lo[i]
+                if m_feas * coef > rhs:
+                    m_feas = max(0.0, rhs / coef)
+    return m_feas
+
+
+def _collective_and_yaw(thrust: float, lo: list[float], hi: list[float], yb: list[float],
+                        m_feas: float) -> tuple[float, float]:
+    """Steps 3 and 4: the collective ``s`` (the demand if reachable, else the nearest reachable one) and the yaw
+    fraction ``m`` kept at it."""
+    r = range(4)
+    # 3. the collective: the demand itself if it fits with some m in [0, m_feas] ...
+    m_a, m_b = 0.0, m_feas
+    for i in r:
+        if yb[i] > 0.0:
+            m_b = min(m_b, (hi[i] - thrust) / yb[i])
+            m_a = max(m_a, (lo[i] - thrust) / yb[i])
+        elif yb[i] < 0.0:
+            m_b = min(m_b, (lo[i] - thrust) / yb[i])
+            m_a = max(m_a, (hi[i] - thrust) / yb[i])
+        elif not lo[i] <= thrust <= hi[i]:
+            m_a, m_b = 1.0, 0.0
+    if m_a <= m_b + 1e-12:          # (a tolerance: at k < 1 the reachable set is a segment, m_a = m_b)
+        s, m = thrust, max(m_a, m_b)
+    else:
+        # ... else the nearest reachable one: s_hi(m) = min_i(hi_i - m yb_i) is concave and
+        # s_lo(m) = max_i(lo_i - m yb_i) convex, piecewise linear; their extremes over [0, m_feas] lie at the
+        # ends or where two lines cross. T above s_hi(0) means it is above every reachable collective.
+        too_high = thrust > min(hi)
+        a_ = hi if too_high else lo
+        cands = [0.0, m_feas]
+        for i in r:
+            for j in range(i + 1, 4):
+                db = yb[i] - yb[j]
+                if db != 0.0:
+                    mc = (a_[i] - a_[j]) / db
+                    if 0.0 < mc < m_feas:
+                        cands.append(mc)
+        if too_high:
+            s = max(min(hi[i] - mc * yb[i] for i in r) for mc in cands)
+        else:
+            s = min(max(lo[i] - mc * yb[i] for i in r) for mc in cands)
+        # 4. then as much yaw as fits at that collective
+        m_lo, m = 0.0, m_feas
+        for i in r:
+            if yb[i] > 0.0:
+                m = min(m, (hi[i] - s) / yb[i])
+                m_lo = max(m_lo, (lo[i] - s) / yb[i])
+            elif yb[i] < 0.0:
+                m = min(m, (lo[i] - s) / yb[i])
+                m_lo = max(m_lo, (hi[i] - s) / yb[i])
+        m = max(m, m_lo, 0.0)      # m >= m_lo up to rounding: the collective was chosen reachable
+    return s, m
