@@ -331,24 +331,32 @@ def segment_max_norms(breaks_s: np.ndarray, pos_coeffs: np.ndarray, grid: int = 
             lo = np.where(up, t_g, tau[seg_idx, np.maximum(g_idx - 1, 0)])
             hi = np.where(up, tau[seg_idx, np.minimum(g_idx + 1, grid - 1)], t_g)
             stacked = np.concatenate((f[seg_idx], df[seg_idx], ddf[seg_idx]), axis=1)  # (M, 9, 8)
-            t = 0.5 * (lo + hi)
-            for it in range(MAX_BISECTIONS + NEWTON_STEPS):
-                vals = np.matmul(stacked, (t[:, None] ** exps[None, :])[:, :, None])[:, :, 0]  # (M, 9)
-                a, b, c = vals[:, 0:3], vals[:, 3:6], vals[:, 6:9]
-                g1 = np.sum(a * b, axis=1)
-                rising = g1 > 0.0
-                lo = np.where(rising, t, lo)
-                hi = np.where(rising, hi, t)
-                if it < MAX_BISECTIONS:
-                    t = 0.5 * (lo + hi)
-                else:  # Newton on the slope, kept inside the bracket (halving it where not concave)
-                    g2 = np.sum(b * b + a * c, axis=1)
-                    newton = np.clip(t - g1 / np.where(g2 < 0.0, g2, -1.0), lo, hi)
-                    t = np.where(g2 < 0.0, newton, 0.5 * (lo + hi))
+            t = _refine_maxima(stacked, lo, hi, exps)
             a = np.matmul(f[seg_idx], (t[:, None] ** exps[None, :])[:, :, None])[:, :, 0]
             np.maximum.at(best, seg_idx, np.sum(a * a, axis=1))
         results.append(np.sqrt(best))
     return (results[0], results[1])
+
+
+def _refine_maxima(stacked: np.ndarray, lo: np.ndarray, hi: np.ndarray, exps: np.ndarray) -> np.ndarray:
+    """Where in each bracket ``[lo, hi]`` the squared norm of ``f`` peaks: bisection on the sign of its slope
+    (:data:`MAX_BISECTIONS` halvings), then Newton steps on the slope kept inside the bracket (:data:`NEWTON_STEPS`).
+    ``stacked`` (M, 9, 8): the coefficients of f, f' and f'' of each bracket's segment."""
+    t = 0.5 * (lo + hi)
+    for it in range(MAX_BISECTIONS + NEWTON_STEPS):
+        vals = np.matmul(stacked, (t[:, None] ** exps[None, :])[:, :, None])[:, :, 0]  # (M, 9)
+        a, b, c = vals[:, 0:3], vals[:, 3:6], vals[:, 6:9]
+        g1 = np.sum(a * b, axis=1)
+        rising = g1 > 0.0
+        lo = np.where(rising, t, lo)
+        hi = np.where(rising, hi, t)
+        if it < MAX_BISECTIONS:
+            t = 0.5 * (lo + hi)
+        else:  # Newton on the slope, kept inside the bracket (halving it where not concave)
+            g2 = np.sum(b * b + a * c, axis=1)
+            newton = np.clip(t - g1 / np.where(g2 < 0.0, g2, -1.0), lo, hi)
+            t = np.where(g2 < 0.0, newton, 0.5 * (lo + hi))
+    return t
 
 
 MAX_BISECTIONS = 2

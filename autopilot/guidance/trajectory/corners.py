@@ -250,26 +250,8 @@ def _build(geo: _Geometry, zone: np.ndarray, speed: np.ndarray, stop: np.ndarray
                 seg_line.append(k)
                 t_prev = t_lo
         else:
-            t_straight = _at(straight, lo, a, vp, xa, xb)[0]
+            t_straight, knots = _straight_knots(straight, lo, a, vp, xa, xb, z0 > _EPS_M, z1 > _EPS_M)
             t_end = t_lo + t_straight + (paths[k + 1] * 2.0 * z1 / (hi + s1) if z1 > _EPS_M else 0.0)
-            marks, mark_t = [0.0], [0.0]
-            for x in (xa, xb):  # the profile's breakpoints, unless within MIN_PIECE_S of a knot
-                t_x = _at(x, lo, a, vp, xa, xb)[0]
-                if t_x - mark_t[-1] >= MIN_PIECE_S and t_straight - t_x >= MIN_PIECE_S:
-                    marks.append(x)
-                    mark_t.append(t_x)
-            marks.append(straight)
-            mark_t.append(t_straight)
-            # (distance on the straight part, time, speed, acceleration) of its knots
-            knots: list[tuple[float, float, float, float]] = [(0.0, 0.0, lo, 0.0)] if z0 > _EPS_M else []
-            for i in range(len(marks) - 1):
-                p, q = marks[i], marks[i + 1]
-                pieces = max(1, math.ceil((mark_t[i + 1] - mark_t[i]) / CRUISE_PIECE_S - 1e-9))
-                for j in range(1, pieces):
-                    x = p + (q - p) * j / pieces
-                    knots.append((x, *_at(x, lo, a, vp, xa, xb)))
-                if i + 2 < len(marks) or z1 > _EPS_M:  # (the end of the straight part may be the waypoint)
-                    knots.append((q, mark_t[i + 1], _at(q, lo, a, vp, xa, xb)[1], 0.0))  # a breakpoint or zone end
             for x, t, sp, ac in knots:
                 t += t_lo
                 rows.append((k, z0 + x, sp, ac, 2, -1))
@@ -281,6 +263,39 @@ def _build(geo: _Geometry, zone: np.ndarray, speed: np.ndarray, stop: np.ndarray
         at_rest = k + 1 == n or bool(stop[k + 1])
         rows.append((k, length, 0.0 if at_rest else s1, 0.0, 0 if at_rest else 1, k + 1))
         wknots.append(len(rows) - 1)
+    return _assemble(geo, rows, seg_line, durs, wknots, stop, start_vel)
+
+
+def _straight_knots(straight: float, lo: float, a: float, vp: float, xa: float, xb: float, zone_before: bool,
+                    zone_after: bool) -> tuple[float, list[tuple[float, float, float, float]]]:
+    """The straight part of a line: its duration and its knots (distance on it, time, speed, acceleration): the
+    profile's breakpoints and cruise pieces, its start after a zone and its end before one."""
+    t_straight = _at(straight, lo, a, vp, xa, xb)[0]
+    marks, mark_t = [0.0], [0.0]
+    for x in (xa, xb):  # the profile's breakpoints, unless within MIN_PIECE_S of a knot
+        t_x = _at(x, lo, a, vp, xa, xb)[0]
+        if t_x - mark_t[-1] >= MIN_PIECE_S and t_straight - t_x >= MIN_PIECE_S:
+            marks.append(x)
+            mark_t.append(t_x)
+    marks.append(straight)
+    mark_t.append(t_straight)
+    # (distance on the straight part, time, speed, acceleration) of its knots
+    knots: list[tuple[float, float, float, float]] = [(0.0, 0.0, lo, 0.0)] if zone_before else []
+    for i in range(len(marks) - 1):
+        p, q = marks[i], marks[i + 1]
+        pieces = max(1, math.ceil((mark_t[i + 1] - mark_t[i]) / CRUISE_PIECE_S - 1e-9))
+        for j in range(1, pieces):
+            x = p + (q - p) * j / pieces
+            knots.append((x, *_at(x, lo, a, vp, xa, xb)))
+        if i + 2 < len(marks) or zone_after:  # (the end of the straight part may be the waypoint)
+            knots.append((q, mark_t[i + 1], _at(q, lo, a, vp, xa, xb)[1], 0.0))  # a breakpoint or zone end
+    return t_straight, knots
+
+
+def _assemble(geo: _Geometry, rows: list[tuple[int, float, float, float, int, int]], seg_line: list[int],
+              durs: list[float], wknots: list[int], stop: np.ndarray, start_vel: np.ndarray) -> _Build:
+    """The knot rows of :func:`_build` as arrays: values and what is known of them, segments and their corners."""
+    n = geo.n
     table = np.array(rows)
     li = table[:, 0].astype(int)
     dirs = geo.u[li]
