@@ -174,15 +174,8 @@ def _table(doc: dict[str, Any], key: str, source: str) -> dict[str, Any]:
     return value
 
 
-def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airframe:
-    """Validate a parsed airframe document; raises :class:`AirframeError` naming key and value."""
-    name = _get(doc, "name", "", source)
-    if not isinstance(name, str) or not name:
-        raise AirframeError(f"{source}: 'name' must be a non-empty string, got {name!r}")
-    body = _table(doc, "body", source)
-    rotor = _table(doc, "rotor", source)
-    aero = _table(doc, "aero", source)
-    sens = _table(doc, "sensors", source)
+def _motors(doc: dict[str, Any], source: str) -> list[Motor]:
+    """The ``[[motor]]`` tables: four, indices 0..3 once each, two spinning each way; in index order."""
     motors_raw = _get(doc, "motor", "", source)
     if not isinstance(motors_raw, list) or len(motors_raw) != 4:
         raise AirframeError(f"{source}: 'motor' must be an array of 4 tables (a quadrotor), got {motors_raw!r}")
@@ -205,11 +198,15 @@ def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airfr
     if sum(m.yaw_sign for m in motors) != 0.0:
         raise AirframeError(f"{source}: two motors must spin 'ccw' and two 'cw', got {[m.spin for m in motors]!r}")
     motors.sort(key=lambda m: m.index)
+    return motors
 
+
+def _sensor_spec(sens: dict[str, Any], source: str) -> SensorSpec:
+    """The ``[sensors]`` table."""
     def n(t: dict[str, Any], k: str, p: str, lo: float, hi: float, lo_open: bool = False) -> float:
         return _number(t, k, p, source, lo, hi, lo_open)
 
-    sensors = SensorSpec(
+    return SensorSpec(
         gyro_noise_density_rad_s_sqrt_hz=n(sens, "gyro_noise_density_rad_s_sqrt_hz", "sensors.", 0.0, 1.0),
         gyro_bias_random_walk_rad_s2_sqrt_hz=n(sens, "gyro_bias_random_walk_rad_s2_sqrt_hz", "sensors.", 0.0, 1.0),
         accel_noise_density_m_s2_sqrt_hz=n(sens, "accel_noise_density_m_s2_sqrt_hz", "sensors.", 0.0, 10.0),
@@ -222,6 +219,23 @@ def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airfr
         gps_vertical_noise_m=n(sens, "gps_vertical_noise_m", "sensors.", 0.0, 100.0),
         gps_velocity_noise_m_s=n(sens, "gps_velocity_noise_m_s", "sensors.", 0.0, 10.0),
     )
+
+
+def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airframe:
+    """Validate a parsed airframe document; raises :class:`AirframeError` naming key and value."""
+    name = _get(doc, "name", "", source)
+    if not isinstance(name, str) or not name:
+        raise AirframeError(f"{source}: 'name' must be a non-empty string, got {name!r}")
+    body = _table(doc, "body", source)
+    rotor = _table(doc, "rotor", source)
+    aero = _table(doc, "aero", source)
+    sens = _table(doc, "sensors", source)
+    motors = _motors(doc, source)
+
+    def n(t: dict[str, Any], k: str, p: str, lo: float, hi: float, lo_open: bool = False) -> float:
+        return _number(t, k, p, source, lo, hi, lo_open)
+
+    sensors = _sensor_spec(sens, source)
     products = body.get("inertia_products_kg_m2", [0.0, 0.0, 0.0])
     af = Airframe(
         name=name,
