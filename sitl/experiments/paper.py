@@ -223,6 +223,76 @@ def passive_wind_rel_err(without_flight: Flight, name: str, wind_true: Sequence[
     return float(wind_relative_errors(np.array([mean_est]), wind_true)[0])
 
 
+def _targets(out: dict[str, Any], f: dict[str, Flight]) -> dict[str, bool]:
+    """The paper's targets (a)-(e), pass or fail, from the metric blocks."""
+    a, b, c = out["fl_nominal_helix"], out["fl_wrong_params_helix"], out["adaptive_wrong_params_helix"]
+    w = out["wind_estimator"]
+    alpha = f["adaptive_wrong_params_helix"].alpha_hat
+    assert alpha is not None
+    alpha_bounded = bool(np.all(np.isfinite(alpha)) and np.all(alpha[:, :4] > 0.0))
+    alpha_settling = alpha_settles(f["adaptive_wrong_params_helix"])
+    return {
+        "a_fl_nominal_rms_pos_le_0.01_m": a["rms_pos_m"] <= 0.01,
+        "b_fl_wrong_params_visible_z_ss_err": b["z_ss_err_m"] >= 0.05,
+        "c_adaptive_z_ss_err_le_10pct_of_b": c["z_ss_err_m"] <= 0.1 * b["z_ss_err_m"],
+        "c_alpha_hat_bounded": alpha_bounded,
+        "c_alpha_hat_settling": alpha_settling,
+        "e_wind_rel_err_le_0.1": w["rel_err"] <= WIND_REL_ERR_THRESHOLD,
+        "e_wind_t_settle_le_5_s": w["t_settle_s"] is not None and w["t_settle_s"] <= 5.0,
+        "e_compensated_tracks_better": w["rms_pos_m_with"] < w["rms_pos_m_without"],
+    }
+
+
+def _details(f: dict[str, Flight], airframe: Airframe) -> dict[str, Any]:
+    """Per helix flight: the signed altitude error, saturation; alpha_hat's start, truth, drift and range."""
+    alpha = f["adaptive_wrong_params_helix"].alpha_hat
+    assert alpha is not None
+    true_alpha = NominalModel.from_airframe(airframe).alpha
+    details: dict[str, Any] = {
+        name: {"z_ss_err_signed_m": _round(f[name].z_ss_err_signed_m),
+               "saturated_fraction": _round(float(np.mean(f[name].saturated)))}
+        for name in ("fl_nominal_helix", "fl_wrong_params_helix", "adaptive_wrong_params_helix")
+    }
+    details["adaptive_wrong_params_helix"]["alpha_initial"] = [_round(float(x)) for x in alpha[0]]
+    details["adaptive_wrong_params_helix"]["alpha_true"] = [_round(float(x)) for x in true_alpha]
+    details["adaptive_wrong_params_helix"]["alpha_drift_last_5_s"] = [
+        _round(float(x)) for x in alpha_drift(f["adaptive_wrong_params_helix"])]
+    details["adaptive_wrong_params_helix"]["alpha_range"] = [
+        [_round(float(lo)), _round(float(hi))] for lo, hi in zip(alpha.min(axis=0), alpha.max(axis=0), strict=True)]
+    return details
+
+
+def _setup_block(setup: PaperSetup, airframe: Airframe) -> dict[str, Any]:
+    """The experiments' setup: parameters, gains, trajectory, airframe, rates."""
+    store = make_param_store()
+    store.update({**WRONG_PARAMS, **dict(setup.adaptive_params)})
+    return {**asdict(setup),
+            "adaptive_param_values": {n: store.get(n) for n in store if n.startswith(("ADP_", "NOM_"))},
+            "fl_gains": {n: store.get(n) for n in store if n.startswith("FL_")},
+            "helix": setup.helix_text, "wrong_params": WRONG_PARAMS,
+            "airframe": airframe.name, "frame_rate_hz": 500.0, "physics_rate_hz": 1000.0,
+            "sensor_noise": False, "start": "hover at the trajectory start (no take-off)"}
+
+
+def _notes(setup: PaperSetup, best: str) -> list[str]:
+    """How to read the metrics."""
+    return [
+        f"{setup.helix_text}, {setup.helix_duration_s:g} s, {setup.helix_ramp_s:g} s speed ramp from rest, "
+        "yaw fixed north",
+        "every flight starts in hover at its trajectory's start; motor lag and limits on; sensor noise off; seed "
+        f"{setup.seed}",
+        "rms/max: norm of true position minus setpoint over the whole flight; z_ss_err_m = |mean altitude error| "
+        "over the last 5 s (signed value, up positive, in details)",
+        "(c): adaptation parameters " + (", ".join(f"{k}={v:g}" for k, v in setup.adaptive_params)
+                                         or "at their defaults") + " (values in setup.adaptive_param_values)",
+        f"wind_estimator uses the '{best}' estimator (smaller relative error); "
+        + ", ".join(f"wind_estimator_{n}" for n in ESTIMATORS if n != best) + " holds the other",
+        f"wind: {tuple(setup.wind_ned_m_s)} m/s NED from t = 0 on the helix ({setup.wind_duration_s:g} s); "
+        "wind_est_m_s is the mean estimate over the last 5 s of the compensated flight; t_settle_s the first "
+        "time from which the instantaneous relative error stays <= 0.1",
+    ]
+
+
 def paper_metrics(results: PaperResults) -> dict[str, Any]:
     """The metrics.json document: the pinned blocks, then setup, targets, details and notes."""
     f = results.flights
@@ -241,57 +311,10 @@ def paper_metrics(results: PaperResults) -> dict[str, Any]:
             out[f"wind_estimator_{name}"] = {**blocks[name], "rel_err_uncompensated_flight": _round(
                 passive_wind_rel_err(f["wind_without"], name, setup.wind_ned_m_s))}
 
-    a, b, c = out["fl_nominal_helix"], out["fl_wrong_params_helix"], out["adaptive_wrong_params_helix"]
-    w = out["wind_estimator"]
-    alpha = f["adaptive_wrong_params_helix"].alpha_hat
-    assert alpha is not None
-    alpha_bounded = bool(np.all(np.isfinite(alpha)) and np.all(alpha[:, :4] > 0.0))
-    alpha_settling = alpha_settles(f["adaptive_wrong_params_helix"])
-    out["targets"] = {
-        "a_fl_nominal_rms_pos_le_0.01_m": a["rms_pos_m"] <= 0.01,
-        "b_fl_wrong_params_visible_z_ss_err": b["z_ss_err_m"] >= 0.05,
-        "c_adaptive_z_ss_err_le_10pct_of_b": c["z_ss_err_m"] <= 0.1 * b["z_ss_err_m"],
-        "c_alpha_hat_bounded": alpha_bounded,
-        "c_alpha_hat_settling": alpha_settling,
-        "e_wind_rel_err_le_0.1": w["rel_err"] <= WIND_REL_ERR_THRESHOLD,
-        "e_wind_t_settle_le_5_s": w["t_settle_s"] is not None and w["t_settle_s"] <= 5.0,
-        "e_compensated_tracks_better": w["rms_pos_m_with"] < w["rms_pos_m_without"],
-    }
-    true_alpha = NominalModel.from_airframe(results.airframe).alpha
-    out["details"] = {
-        name: {"z_ss_err_signed_m": _round(f[name].z_ss_err_signed_m),
-               "saturated_fraction": _round(float(np.mean(f[name].saturated)))}
-        for name in ("fl_nominal_helix", "fl_wrong_params_helix", "adaptive_wrong_params_helix")
-    }
-    out["details"]["adaptive_wrong_params_helix"]["alpha_initial"] = [_round(float(x)) for x in alpha[0]]
-    out["details"]["adaptive_wrong_params_helix"]["alpha_true"] = [_round(float(x)) for x in true_alpha]
-    out["details"]["adaptive_wrong_params_helix"]["alpha_drift_last_5_s"] = [
-        _round(float(x)) for x in alpha_drift(f["adaptive_wrong_params_helix"])]
-    out["details"]["adaptive_wrong_params_helix"]["alpha_range"] = [
-        [_round(float(lo)), _round(float(hi))] for lo, hi in zip(alpha.min(axis=0), alpha.max(axis=0), strict=True)]
-    store = make_param_store()
-    store.update({**WRONG_PARAMS, **dict(setup.adaptive_params)})
-    out["setup"] = {**asdict(setup),
-                    "adaptive_param_values": {n: store.get(n) for n in store if n.startswith(("ADP_", "NOM_"))},
-                    "fl_gains": {n: store.get(n) for n in store if n.startswith("FL_")},
-                    "helix": setup.helix_text, "wrong_params": WRONG_PARAMS,
-                    "airframe": results.airframe.name, "frame_rate_hz": 500.0, "physics_rate_hz": 1000.0,
-                    "sensor_noise": False, "start": "hover at the trajectory start (no take-off)"}
-    out["notes"] = [
-        f"{setup.helix_text}, {setup.helix_duration_s:g} s, {setup.helix_ramp_s:g} s speed ramp from rest, "
-        "yaw fixed north",
-        "every flight starts in hover at its trajectory's start; motor lag and limits on; sensor noise off; seed "
-        f"{setup.seed}",
-        "rms/max: norm of true position minus setpoint over the whole flight; z_ss_err_m = |mean altitude error| "
-        "over the last 5 s (signed value, up positive, in details)",
-        "(c): adaptation parameters " + (", ".join(f"{k}={v:g}" for k, v in setup.adaptive_params)
-                                         or "at their defaults") + " (values in setup.adaptive_param_values)",
-        f"wind_estimator uses the '{best}' estimator (smaller relative error); "
-        + ", ".join(f"wind_estimator_{n}" for n in ESTIMATORS if n != best) + " holds the other",
-        f"wind: {tuple(setup.wind_ned_m_s)} m/s NED from t = 0 on the helix ({setup.wind_duration_s:g} s); "
-        "wind_est_m_s is the mean estimate over the last 5 s of the compensated flight; t_settle_s the first "
-        "time from which the instantaneous relative error stays <= 0.1",
-    ]
+    out["targets"] = _targets(out, f)
+    out["details"] = _details(f, results.airframe)
+    out["setup"] = _setup_block(setup, results.airframe)
+    out["notes"] = _notes(setup, best)
     return out
 
 
