@@ -79,75 +79,95 @@ def _result(phase: str, plant: Plant) -> PhaseResult:
                        sum(s.motor_speeds_rad_s) / 4.0, s.landed)
 
 
-def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None,
-             config: PlantConfig | None = None) -> DemoReport:
-    """Fly the script on a fresh plant and report each phase (deterministic for a seed)."""
-    sc = script or DemoScript()
-    plant = Plant(airframe, config or PlantConfig(), np.random.default_rng(seed))
-    dt_s = sc.frame_period_usec * 1e-6
-    mass = airframe.mass_kg
-    n_motors = len(airframe.motors)
-    phases: list[PhaseResult] = []
-    hover_err = 0.0
-    max_alt = 0.0
-    touchdown_speed = 0.0
+class _DemoFlight:
+    """The plant under the script's altitude law, phase by phase (:func:`run_demo`)."""
 
-    def frames(duration_s: float) -> int:
-        return max(1, round(duration_s / dt_s))
+    def __init__(self, airframe: Airframe, plant: Plant, sc: DemoScript) -> None:
+        self.airframe = airframe
+        self.plant = plant
+        self.sc = sc
+        self.dt_s = sc.frame_period_usec * 1e-6
+        self.max_alt = 0.0
 
-    def fly(alt_sp_m: float, climb_sp_m_s: float) -> PlantState:
-        nonlocal max_alt
+    def frames(self, duration_s: float) -> int:
+        return max(1, round(duration_s / self.dt_s))
+
+    def fly(self, alt_sp_m: float, climb_sp_m_s: float) -> PlantState:
+        """One frame of the altitude PD to the setpoint; the state after it."""
+        sc, plant, airframe = self.sc, self.plant, self.airframe
         s = plant.state
         alt, vs = -s.pos_ned_m[2], -s.vel_ned_m_s[2]
         accel_up = sc.kp_1_s2 * (alt_sp_m - alt) + sc.kd_1_s * (climb_sp_m_s - vs)
-        thrust_n = max(0.0, mass * (GRAVITY_M_S2 + accel_up))
-        u = airframe.thrust_to_command(thrust_n / n_motors)
+        thrust_n = max(0.0, airframe.mass_kg * (GRAVITY_M_S2 + accel_up))
+        u = airframe.thrust_to_command(thrust_n / len(airframe.motors))
         plant.sensors()  # as in lockstep: one sensor sample per frame
         plant.step((u, u, u, u), True, sc.frame_period_usec)
         s = plant.state
-        max_alt = max(max_alt, -s.pos_ned_m[2])
+        self.max_alt = max(self.max_alt, -s.pos_ned_m[2])
         return s
 
-    # 1. spin-up
-    n = frames(sc.spin_up_s)
-    for k in range(n):
-        u = airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n)
-        plant.sensors()
-        plant.step((u, u, u, u), True, sc.frame_period_usec)
+    def spin_up(self) -> None:
+        sc, plant, airframe = self.sc, self.plant, self.airframe
+        n = self.frames(sc.spin_up_s)
+        for k in range(n):
+            u = airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n)
+            plant.sensors()
+            plant.step((u, u, u, u), True, sc.frame_period_usec)
+
+    def climb(self) -> None:
+        sc = self.sc
+        for k in range(self.frames(sc.hover_alt_m / sc.climb_rate_m_s)):
+            self.fly(min(sc.hover_alt_m, sc.climb_rate_m_s * (k + 1) * self.dt_s), sc.climb_rate_m_s)
+
+    def hover(self) -> float:
+        """Hover; the largest altitude error once settled."""
+        sc = self.sc
+        hover_err = 0.0
+        settled = self.frames(sc.hover_settle_s)
+        for k in range(self.frames(sc.hover_s)):
+            s = self.fly(sc.hover_alt_m, 0.0)
+            if k >= settled:
+                hover_err = max(hover_err, abs(-s.pos_ned_m[2] - sc.hover_alt_m))
+        return hover_err
+
+    def descend(self) -> float:
+        """Descend until touchdown; the vertical speed just before it (0 if none)."""
+        sc = self.sc
+        alt_sp = sc.hover_alt_m
+        for _ in range(self.frames(sc.descend_timeout_s)):
+            alt_sp = max(-sc.touchdown_margin_m, alt_sp - sc.descent_rate_m_s * self.dt_s)
+            before = self.plant.state
+            s = self.fly(alt_sp, -sc.descent_rate_m_s if alt_sp > -sc.touchdown_margin_m else 0.0)
+            if s.landed:
+                return before.vel_ned_m_s[2]
+        return 0.0
+
+    def land(self) -> None:
+        """Disarmed on the ground."""
+        for _ in range(self.frames(self.sc.land_s)):
+            self.plant.sensors()
+            self.plant.step((0.0, 0.0, 0.0, 0.0), False, self.sc.frame_period_usec)
+
+
+def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None,
+             config: PlantConfig | None = None) -> DemoReport:
+    """Fly the script on a fresh plant and report each phase (deterministic for a seed):
+    1. spin-up, 2. climb, 3. hover, 4. descend until touchdown, 5. land (disarmed)."""
+    sc = script or DemoScript()
+    plant = Plant(airframe, config or PlantConfig(), np.random.default_rng(seed))
+    flight = _DemoFlight(airframe, plant, sc)
+    phases: list[PhaseResult] = []
+    flight.spin_up()
     phases.append(_result("spin-up", plant))
-
-    # 2. climb
-    n = frames(sc.hover_alt_m / sc.climb_rate_m_s)
-    for k in range(n):
-        fly(min(sc.hover_alt_m, sc.climb_rate_m_s * (k + 1) * dt_s), sc.climb_rate_m_s)
+    flight.climb()
     phases.append(_result("climb", plant))
-
-    # 3. hover
-    settled = frames(sc.hover_settle_s)
-    for k in range(frames(sc.hover_s)):
-        s = fly(sc.hover_alt_m, 0.0)
-        if k >= settled:
-            hover_err = max(hover_err, abs(-s.pos_ned_m[2] - sc.hover_alt_m))
+    hover_err = flight.hover()
     phases.append(_result("hover", plant))
-
-    # 4. descend until touchdown
-    alt_sp = sc.hover_alt_m
-    for _ in range(frames(sc.descend_timeout_s)):
-        alt_sp = max(-sc.touchdown_margin_m, alt_sp - sc.descent_rate_m_s * dt_s)
-        before = plant.state
-        s = fly(alt_sp, -sc.descent_rate_m_s if alt_sp > -sc.touchdown_margin_m else 0.0)
-        if s.landed:
-            touchdown_speed = before.vel_ned_m_s[2]
-            break
+    touchdown_speed = flight.descend()
     phases.append(_result("descend", plant))
-
-    # 5. land: disarmed
-    for _ in range(frames(sc.land_s)):
-        plant.sensors()
-        plant.step((0.0, 0.0, 0.0, 0.0), False, sc.frame_period_usec)
+    flight.land()
     phases.append(_result("land", plant))
-
-    return DemoReport(tuple(phases), hover_err, touchdown_speed, max_alt)
+    return DemoReport(tuple(phases), hover_err, touchdown_speed, flight.max_alt)
 
 
 def format_report(report: DemoReport, airframe_name: str) -> str:
