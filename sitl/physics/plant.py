@@ -223,6 +223,21 @@ class Plant:
                                     0.0 if c3 <= 0.0 else w_max if c3 >= 1.0 else c3 * w_max)
         else:
             targets = (0.0, 0.0, 0.0, 0.0)
+        body, landed, loads, e = self._substeps(targets, duration_usec // period)
+        w0, w1, w2, w3 = motor_speeds_after(self._w, targets, e)  # in [0, w_max] but for rounding:
+        self._w = (0.0 if w0 < 0.0 else w_max if w0 > w_max else w0, 0.0 if w1 < 0.0 else w_max if w1 > w_max else w1,
+                   0.0 if w2 < 0.0 else w_max if w2 > w_max else w2, 0.0 if w3 < 0.0 else w_max if w3 > w_max else w3)
+        self._loads = loads  # at the end of the step, for the state's acceleration
+        self._targets = targets
+        self._body = body
+        self._landed = landed
+        self._time_usec += duration_usec
+        self._last_step_s = duration_usec * 1e-6
+        self._state = None
+
+    def _substeps(self, targets: MotorSpeeds, n: int) -> tuple[BodyState, bool, RotorLoads, float]:
+        """``n`` physics periods of RK4 from the current state, the rotors heading for ``targets``: the body state,
+        landed, the rotor loads at the end and the motor-lag decay factor ``e`` reached."""
         dyn = self.dynamics
         loads_at = dyn.loads_at
         rk4_step = dyn.rk4_step
@@ -238,7 +253,8 @@ class Plant:
         e = 1.0
         loads = loads_at(coefs, e)
         t0_usec = self._time_usec
-        for k in range(duration_usec // period):
+        period = self._period_usec
+        for k in range(n):
             if not constant_wind:
                 wind = wind_model.update((t0_usec + k * period) * 1e-6, dt, -body[2], (body[3], body[4], body[5]))
             loads_half = loads_at(coefs, e * decay_half)
@@ -255,16 +271,7 @@ class Plant:
                 body = settle_on_ground(body)
                 landed = True
             loads = loads_end
-        w0, w1, w2, w3 = motor_speeds_after(self._w, targets, e)  # in [0, w_max] but for rounding:
-        self._w = (0.0 if w0 < 0.0 else w_max if w0 > w_max else w0, 0.0 if w1 < 0.0 else w_max if w1 > w_max else w1,
-                   0.0 if w2 < 0.0 else w_max if w2 > w_max else w2, 0.0 if w3 < 0.0 else w_max if w3 > w_max else w3)
-        self._loads = loads  # at the end of the step, for the state's acceleration
-        self._targets = targets
-        self._body = body
-        self._landed = landed
-        self._time_usec = t0_usec + duration_usec
-        self._last_step_s = duration_usec * 1e-6
-        self._state = None
+        return body, landed, loads, e
 
     # ---- outputs -----------------------------------------------------------------------------------
     @property

@@ -171,30 +171,8 @@ class SensorModel:
         fx, fy, fz = specific_force_frd_m_s2
         gx, gy, gz = rate_frd_rad_s
         if self.noise:
-            spec = self.spec
-            # the next 16 standard normals of the batch (see _normals), unpacked
-            i = self._ni
-            if i + 16 > len(self._batch):
-                self._refill()
-                i = 0
-            self._ni = i + 16
-            (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15) = self._batch[i:i + 16]
-            root_dt = math.sqrt(interval_s)
-            rw_a = spec.accel_bias_random_walk_m_s3_sqrt_hz * root_dt
-            rw_g = spec.gyro_bias_random_walk_rad_s2_sqrt_hz * root_dt
-            ba0, ba1, ba2 = self._accel_bias
-            bg0, bg1, bg2 = self._gyro_bias
-            ba0, ba1, ba2 = ba0 + rw_a * n0, ba1 + rw_a * n1, ba2 + rw_a * n2
-            bg0, bg1, bg2 = bg0 + rw_g * n3, bg1 + rw_g * n4, bg2 + rw_g * n5
-            self._accel_bias = (ba0, ba1, ba2)
-            self._gyro_bias = (bg0, bg1, bg2)
-            sa = spec.accel_noise_density_m_s2_sqrt_hz / root_dt
-            sg = spec.gyro_noise_density_rad_s_sqrt_hz / root_dt
-            fx, fy, fz = fx + ba0 + sa * n6, fy + ba1 + sa * n7, fz + ba2 + sa * n8
-            gx, gy, gz = gx + bg0 + sg * n9, gy + bg1 + sg * n10, gz + bg2 + sg * n11
-            sm = spec.mag_noise_gauss
-            mx, my, mz = mx + sm * n12, my + sm * n13, mz + sm * n14
-            pressure += spec.baro_noise_hpa * n15
+            fx, fy, fz, gx, gy, gz, mx, my, mz, pressure = self._add_noise(interval_s, fx, fy, fz, gx, gy, gz, mx, my,
+                                                                           mz, pressure)
         # GPS: only look at the receiver when a sample is due or a delayed fix may be
         queue = self._gps_queue
         gps = (self._gps(time_usec, pos_ned_m, vel_ned_m_s)
@@ -210,6 +188,37 @@ class SensorModel:
             temperature_k - KELVIN_OFFSET,
             gps,
         )
+
+    def _add_noise(self, interval_s: float, fx: float, fy: float, fz: float, gx: float, gy: float, gz: float,
+                   mx: float, my: float, mz: float, pressure: float) -> tuple[float, float, float, float, float, float,
+                                                                         float, float, float, float]:
+        """The true values with the biases (one random-walk step over ``interval_s``) and white noise added:
+        specific force, rates, magnetic field, pressure."""
+        spec = self.spec
+        # the next 16 standard normals of the batch (see _normals), unpacked
+        i = self._ni
+        if i + 16 > len(self._batch):
+            self._refill()
+            i = 0
+        self._ni = i + 16
+        (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15) = self._batch[i:i + 16]
+        root_dt = math.sqrt(interval_s)
+        rw_a = spec.accel_bias_random_walk_m_s3_sqrt_hz * root_dt
+        rw_g = spec.gyro_bias_random_walk_rad_s2_sqrt_hz * root_dt
+        ba0, ba1, ba2 = self._accel_bias
+        bg0, bg1, bg2 = self._gyro_bias
+        ba0, ba1, ba2 = ba0 + rw_a * n0, ba1 + rw_a * n1, ba2 + rw_a * n2
+        bg0, bg1, bg2 = bg0 + rw_g * n3, bg1 + rw_g * n4, bg2 + rw_g * n5
+        self._accel_bias = (ba0, ba1, ba2)
+        self._gyro_bias = (bg0, bg1, bg2)
+        sa = spec.accel_noise_density_m_s2_sqrt_hz / root_dt
+        sg = spec.gyro_noise_density_rad_s_sqrt_hz / root_dt
+        fx, fy, fz = fx + ba0 + sa * n6, fy + ba1 + sa * n7, fz + ba2 + sa * n8
+        gx, gy, gz = gx + bg0 + sg * n9, gy + bg1 + sg * n10, gz + bg2 + sg * n11
+        sm = spec.mag_noise_gauss
+        mx, my, mz = mx + sm * n12, my + sm * n13, mz + sm * n14
+        pressure += spec.baro_noise_hpa * n15
+        return fx, fy, fz, gx, gy, gz, mx, my, mz, pressure
 
     def _gps(self, time_usec: int, pos_ned_m: Vec3, vel_ned_m_s: Vec3) -> GpsReading | None:
         if time_usec >= self._next_gps_usec:
