@@ -31,7 +31,7 @@ import struct
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, TypeVar
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -168,14 +168,11 @@ def ardupilot_mode_table(vehicle_type: int) -> dict[int, str] | None:
     return dict(table) if table else None
 
 
-class VehicleClient:
-    """One vehicle on one pymavlink connection (see the module docstring).
+_L = TypeVar("_L", bound="_Link")
 
-    ``url``: a pymavlink connection string (``udpout:HOST:PORT``, ``udpin:HOST:PORT``, ``tcp:HOST:PORT``,
-    a serial device, ...). ``sysid``: accept only this system id (default: the first vehicle that sends a
-    heartbeat). ``tlog``: write every received message there, with the 8-byte big-endian microsecond timestamp
-    prefix of a MAVProxy/QGC telemetry log (mavlogdump.py reads it).
-    """
+
+class _Link:
+    """The link part of :class:`VehicleClient`: connection, receive loop, identity."""
 
     def __init__(self, url: str, *, sysid: int | None = None, tlog: str | os.PathLike[str] | None = None,
                  source_system: int = GCS_SYSID, source_component: int = GCS_COMPID) -> None:
@@ -202,7 +199,7 @@ class VehicleClient:
             self._tlog = None
         self.conn.close()
 
-    def __enter__(self) -> VehicleClient:
+    def __enter__(self: _L) -> _L:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -313,7 +310,10 @@ class VehicleClient:
         target = getattr(msg, "target_system", 0)
         return target in (0, self.mav.srcSystem)
 
-    # ---------------------------------------------------------------- commands
+
+class _Commands(_Link):
+    """The command part of :class:`VehicleClient`: COMMAND_LONG/COMMAND_INT with retries, modes, home."""
+
 
     def _reserved(self) -> float:
         """What an unused command param carries: NaN ("default") for PX4/GENERIC, 0 for ArduPilot (as MAVSDK)."""
@@ -477,7 +477,10 @@ class VehicleClient:
             if on_update is not None:
                 on_update(self.snapshot)
 
-    # ---------------------------------------------------------------- missions
+
+class _Missions(_Commands):
+    """The mission part of :class:`VehicleClient`: upload, download, clear (the MAVLink mission protocol)."""
+
 
     def _is_mission_msg(self, m: Any, kinds: Iterable[str]) -> bool:
         return (m.get_type() in kinds and self._addressed_to_us(m)
@@ -614,6 +617,16 @@ class VehicleClient:
                     raise RefusedError(f"mission clear refused: {mission_result_name(ack.type)}", ack.type)
                 return
         raise ProtocolTimeoutError(f"mission clear: no MISSION_ACK after {MISSION_RETRIES} retries")
+
+
+class VehicleClient(_Missions):
+    """One vehicle on one pymavlink connection (see the module docstring).
+
+    ``url``: a pymavlink connection string (``udpout:HOST:PORT``, ``udpin:HOST:PORT``, ``tcp:HOST:PORT``,
+    a serial device, ...). ``sysid``: accept only this system id (default: the first vehicle that sends a
+    heartbeat). ``tlog``: write every received message there, with the 8-byte big-endian microsecond timestamp
+    prefix of a MAVProxy/QGC telemetry log (mavlogdump.py reads it).
+    """
 
     # ---------------------------------------------------------------- parameters
 
