@@ -101,3 +101,24 @@ def test_packages_document_their_rules() -> None:
     for pkg in PACKAGES:
         doc = ast.get_docstring(ast.parse((ROOT / pkg / "__init__.py").read_text()))
         assert doc and "import" in doc, f"{pkg}/__init__.py must say what lives there and what it may import"
+
+
+LOCKSTEP_PROTOCOL = "autopilot.hil.lockstep"
+LOCKSTEP_USERS = ("sitl.lockstep", "sitl.runner", "autopilot.shell.sim_link")
+HIL_ENCODERS = ("encode", "encode_hil_sensor", "encode_hil_sensor_values", "encode_hil_state_quaternion",
+                "encode_hil_state_quaternion_values", "encode_hil_gps", "encode_hil_actuator_controls")
+
+
+def test_one_lockstep_protocol() -> None:
+    """The UDP server, the in-process runner and the sim link share one protocol object (issue 8): they import it,
+    and only it encodes lockstep frames and replies, so in-process equals UDP because there is one implementation."""
+    mods = dict(MODULES)
+    for user in LOCKSTEP_USERS:
+        imported = imports_of(mods[user])
+        assert any(_is(imp, LOCKSTEP_PROTOCOL) for imp in imported), f"{user} must use {LOCKSTEP_PROTOCOL}"
+    encoders = {f"autopilot.hil.codec.{name}" for name in HIL_ENCODERS}
+    for mod, path in MODULES:
+        if mod in (LOCKSTEP_PROTOCOL, "autopilot.hil.codec"):
+            continue
+        used = sorted(imports_of(path) & encoders)
+        assert not used, f"{mod} encodes lockstep messages itself ({', '.join(used)}): use {LOCKSTEP_PROTOCOL}"
