@@ -375,6 +375,59 @@ def _json_int(value: Any, location: str, field_name: str, source: str) -> int:
     return int(number)
 
 
+def _plan_home(raw_home: Any, source: str) -> HomePosition | None:
+    """A .plan file's ``plannedHomePosition`` [latitude, longitude, altitude], if present."""
+    if raw_home is None:
+        return None
+    if not isinstance(raw_home, list) or len(raw_home) != 3:
+        raise MissionFileError("mission", "plannedHomePosition", "expected [latitude, longitude, altitude]",
+                               source)
+    lat, lon, alt = (_json_number(v, "mission", f"plannedHomePosition[{i}]", source, allow_null=False)
+                     for i, v in enumerate(raw_home))
+    if not -90.0 <= lat <= 90.0:
+        raise MissionFileError("mission", "plannedHomePosition[0] (latitude)", f"{lat} is outside -90..90", source)
+    if not -180.0 <= lon <= 180.0:
+        raise MissionFileError("mission", "plannedHomePosition[1] (longitude)", f"{lon} is outside -180..180",
+                               source)
+    return HomePosition(lat, lon, alt)
+
+
+def _plan_item(raw: Any, location: str, source: str) -> MissionItem:
+    """One ``SimpleItem`` of a .plan file's mission, validated."""
+    if not isinstance(raw, dict):
+        raise MissionFileError(location, "type", "an item is a JSON object", source)
+    kind = raw.get("type")
+    if kind == "ComplexItem":
+        complex_type = raw.get("complexItemType", "?")
+        raise MissionFileError(location, "type", f"ComplexItem ({complex_type!r}) is not supported: only "
+                               "SimpleItem items can be uploaded (a survey, corridor or structure scan must "
+                               "first be turned into waypoints)", source)
+    if kind != "SimpleItem":
+        raise MissionFileError(location, "type", f"{kind!r} is not 'SimpleItem'", source)
+    for key in ("command", "frame", "params"):
+        if key not in raw:
+            raise MissionFileError(location, key, "missing", source)
+    command = _json_int(raw["command"], location, "command", source)
+    frame = _json_int(raw["frame"], location, "frame", source)
+    params = raw["params"]
+    if not isinstance(params, list) or len(params) != 7:
+        raise MissionFileError(location, "params", "expected a list of 7 numbers (null = default)", source)
+    names = _plan_names(location)
+    values = [_json_number(v, location, names[_PLAN_PARAM_NAMES[k]], source, allow_null=True)
+              for k, v in enumerate(params)]
+    autocontinue_raw = raw.get("autoContinue", True)
+    if not isinstance(autocontinue_raw, bool):
+        raise MissionFileError(location, "autoContinue", f"{autocontinue_raw!r} is not true or false", source)
+    item = MissionItem(command=command, frame=frame, param1=values[0], param2=values[1], param3=values[2],
+                       param4=values[3], x=values[4], y=values[5], z=values[6], autocontinue=autocontinue_raw,
+                       current=False)
+    if not item.is_global:
+        # null in params[4..6] of a non-positional item means 0 on the wire (MISSION_ITEM_INT x, y are int)
+        item = replace(item, x=0.0 if math.isnan(item.x) else item.x, y=0.0 if math.isnan(item.y) else item.y)
+    check_item(item, location, names, source)
+    return item
+
+
 def parse_plan(text: str, source: str = "") -> Mission:
     """Parse a QGroundControl .plan file (JSON, ``fileType`` "Plan"). Raises :class:`MissionFileError`."""
     try:
@@ -391,55 +444,8 @@ def parse_plan(text: str, source: str = "") -> Mission:
     raw_items = mission.get("items")
     if not isinstance(raw_items, list):
         raise MissionFileError("mission", "items", "missing or not a list", source)
-    home: HomePosition | None = None
-    raw_home = mission.get("plannedHomePosition")
-    if raw_home is not None:
-        if not isinstance(raw_home, list) or len(raw_home) != 3:
-            raise MissionFileError("mission", "plannedHomePosition", "expected [latitude, longitude, altitude]",
-                                   source)
-        lat, lon, alt = (_json_number(v, "mission", f"plannedHomePosition[{i}]", source, allow_null=False)
-                         for i, v in enumerate(raw_home))
-        if not -90.0 <= lat <= 90.0:
-            raise MissionFileError("mission", "plannedHomePosition[0] (latitude)", f"{lat} is outside -90..90", source)
-        if not -180.0 <= lon <= 180.0:
-            raise MissionFileError("mission", "plannedHomePosition[1] (longitude)", f"{lon} is outside -180..180",
-                                   source)
-        home = HomePosition(lat, lon, alt)
-    items: list[MissionItem] = []
-    for i, raw in enumerate(raw_items):
-        location = f"mission.items[{i}]"
-        if not isinstance(raw, dict):
-            raise MissionFileError(location, "type", "an item is a JSON object", source)
-        kind = raw.get("type")
-        if kind == "ComplexItem":
-            complex_type = raw.get("complexItemType", "?")
-            raise MissionFileError(location, "type", f"ComplexItem ({complex_type!r}) is not supported: only "
-                                   "SimpleItem items can be uploaded (a survey, corridor or structure scan must "
-                                   "first be turned into waypoints)", source)
-        if kind != "SimpleItem":
-            raise MissionFileError(location, "type", f"{kind!r} is not 'SimpleItem'", source)
-        for key in ("command", "frame", "params"):
-            if key not in raw:
-                raise MissionFileError(location, key, "missing", source)
-        command = _json_int(raw["command"], location, "command", source)
-        frame = _json_int(raw["frame"], location, "frame", source)
-        params = raw["params"]
-        if not isinstance(params, list) or len(params) != 7:
-            raise MissionFileError(location, "params", "expected a list of 7 numbers (null = default)", source)
-        names = _plan_names(location)
-        values = [_json_number(v, location, names[_PLAN_PARAM_NAMES[k]], source, allow_null=True)
-                  for k, v in enumerate(params)]
-        autocontinue_raw = raw.get("autoContinue", True)
-        if not isinstance(autocontinue_raw, bool):
-            raise MissionFileError(location, "autoContinue", f"{autocontinue_raw!r} is not true or false", source)
-        item = MissionItem(command=command, frame=frame, param1=values[0], param2=values[1], param3=values[2],
-                           param4=values[3], x=values[4], y=values[5], z=values[6], autocontinue=autocontinue_raw,
-                           current=False)
-        if not item.is_global:
-            # null in params[4..6] of a non-positional item means 0 on the wire (MISSION_ITEM_INT x, y are int)
-            item = replace(item, x=0.0 if math.isnan(item.x) else item.x, y=0.0 if math.isnan(item.y) else item.y)
-        check_item(item, location, names, source)
-        items.append(item)
+    home = _plan_home(mission.get("plannedHomePosition"), source)
+    items = [_plan_item(raw, f"mission.items[{i}]", source) for i, raw in enumerate(raw_items)]
     notes: list[str] = []
     fence = doc.get("geoFence")
     if isinstance(fence, dict) and (fence.get("polygons") or fence.get("circles")):
