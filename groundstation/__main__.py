@@ -125,6 +125,23 @@ def build_parser() -> argparse.ArgumentParser:
     watch.add_argument("--rate", type=_positive_float, default=4.0, metavar="HZ", help="refresh rate (default 4)")
     watch.add_argument("--duration", type=_positive_float, default=None, metavar="S", help=argparse.SUPPRESS)
 
+    _add_mission_parser(add)
+
+    _add_flight_parsers(add)
+
+    _add_param_parser(add)
+
+    wait = add("wait", "block until the condition holds; exit 0, or 1 on timeout")
+    wait.add_argument("condition", choices=WAIT_CONDITIONS)
+    wait.add_argument("--timeout", dest="wait_timeout_s", type=_positive_float, default=None, metavar="S",
+                      help="give up after S seconds (exit 1); default: no limit")
+
+    _add_process_parsers(sub)
+    return parser
+
+
+def _add_mission_parser(add: Callable[[str, str], argparse.ArgumentParser]) -> None:
+    """``mission upload|download|check|clear|start``."""
     mission = add("mission", "upload, download, clear or start the mission")
     msub = mission.add_subparsers(dest="mission_command", metavar="ACTION", required=True)
     up = msub.add_parser("upload", help="upload a QGC WPL 110 (.waypoints, .txt) or QGroundControl .plan file")
@@ -140,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = msub.add_parser(name, help=text)
         p.add_argument("--json", action="store_true", default=argparse.SUPPRESS)
 
+
+def _add_flight_parsers(add: Callable[[str, str], argparse.ArgumentParser]) -> None:
+    """The flight commands: arm, disarm, takeoff, land, rtl, hold, mode, goto."""
     add("arm", "arm the motors")
     disarm = add("disarm", "disarm the motors")
     disarm.add_argument("--force", action="store_true", help="force disarm, even in the air (kill)")
@@ -156,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     goto.add_argument("alt", type=_finite_float, metavar="ALT", help="altitude, metres (AMSL, or above home)")
     goto.add_argument("--relative", action="store_true", help="ALT is metres above home")
 
+
+def _add_param_parser(add: Callable[[str, str], argparse.ArgumentParser]) -> None:
+    """``param list|get|set|save|load``."""
     param = add("param", "list, get, set, save or load parameters")
     psub = param.add_subparsers(dest="param_command", metavar="ACTION", required=True)
     for name, text in (("list", "list all parameters"),):
@@ -175,11 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     pload.add_argument("file", metavar="FILE")
     pload.add_argument("--json", action="store_true", default=argparse.SUPPRESS)
 
-    wait = add("wait", "block until the condition holds; exit 0, or 1 on timeout")
-    wait.add_argument("condition", choices=WAIT_CONDITIONS)
-    wait.add_argument("--timeout", dest="wait_timeout_s", type=_positive_float, default=None, metavar="S",
-                      help="give up after S seconds (exit 1); default: no limit")
 
+def _add_process_parsers(sub: Any) -> None:
+    """``launch`` and ``demo``: the commands that start processes."""
     from groundstation.launcher import add_launch_arguments
     launch = sub.add_parser("launch", help="start sitl and autopilot processes (N vehicles) until Ctrl-C",
                             description="Start `python -m sitl` and `python -m autopilot` per instance, wait until "
@@ -192,7 +213,6 @@ def build_parser() -> argparse.ArgumentParser:
                                       "a plot (PNG) and a telemetry log (.tlog), stop the stack.")
     from groundstation.demo import add_demo_arguments
     add_demo_arguments(demo)
-    return parser
 
 
 # ------------------------------------------------------------------------------------------------ helpers
