@@ -17,8 +17,10 @@ learns where the autopilot is (PX4 does the same). A simulator quiet for longer 
 STATUSTEXT and a log line) with how long it has been quiet, again every ``report_interval_s``, and once
 more when frames resume.
 
-The per-frame path uses :mod:`autopilot.hil.codec` (no pymavlink) and a connected UDP socket: one
-``recv`` and one ``send`` per frame.
+The lockstep rules (new, repeated and reset frames; the reply stamped with the frame's time and the lockstep
+flag, and kept for a repeat) are :class:`autopilot.hil.lockstep.AutopilotSide`'s, the protocol object the
+in-process runner uses too; this module adds the socket, the wall clock and the reports. The per-frame path
+uses :mod:`autopilot.hil.codec` (no pymavlink) and a connected UDP socket: one ``recv`` and one ``send`` per frame.
 """
 
 from __future__ import annotations
