@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from autopilot.control import CONTROLLER_NAMES, make_controller  # noqa: E402
 from autopilot.control.mixer import Mixer  # noqa: E402
-from autopilot.estimation.truth import state_from_frame  # noqa: E402
+from autopilot.estimation.base import TruthEstimator  # noqa: E402
 from autopilot.flight.core import AutopilotCore  # noqa: E402
 from autopilot.flight.follower import TrajectoryFollower  # noqa: E402
 from autopilot.flight.param_table import make_param_store  # noqa: E402
@@ -51,6 +51,7 @@ from autopilot.hil.codec import (  # noqa: E402
     encode_hil_state_quaternion_values,
 )
 from autopilot.hil.records import HilActuatorControls, HilGps, HilSensor, HilStateQuaternion, SimFrame  # noqa: E402
+from autopilot.hil.sensor_adapter import sensor_frame_from_sim  # noqa: E402
 from autopilot.model.types import NO_SATURATION  # noqa: E402
 from autopilot.model.vehicle import Airframe, load_airframe  # noqa: E402
 from sitl.hil_frames import gps_message, sensor_values, state_values  # noqa: E402
@@ -68,6 +69,9 @@ action = "takeoff"
 alt_m = 3.0
 """
 FRAME_USEC = 2000
+
+
+_TRUTH = TruthEstimator()
 
 
 def helix_config(airframe: Airframe) -> PlantConfig:
@@ -143,7 +147,7 @@ def profile(airframe: Airframe, controller: str, seconds: float) -> dict[str, fl
         gps = msgs[2] if len(msgs) > 2 and isinstance(msgs[2], HilGps) else None
         frame = SimFrame(sensor, state_msg, gps)
         t3 = clock()
-        state = state_from_frame(frame, home)
+        state = _TRUTH.update(sensor_frame_from_sim(frame, False), home)
         t4 = clock()
         sp = HELIX.sample(state.time_s)
         t5 = clock()

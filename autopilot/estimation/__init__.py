@@ -1,7 +1,12 @@
 """State estimation: the vehicle state the flight stack flies on.
 
-- :mod:`.truth`: the state from the simulator's ground truth (``HIL_STATE_QUATERNION``), for the paper's
-  truth-based experiments.
+- :mod:`.base`: the :class:`~.base.Estimator` interface (``update(sensors, origin) -> VehicleState``,
+  ``status``), :class:`~.base.EstimatorStatus`, the parameter EST_SOURCE (decoded once into
+  :class:`~.base.EstimatorSource`), and :class:`~.base.TruthEstimator` (EST_SOURCE = 0: the simulator's ground
+  truth through the wire's quantisation, the paper's truth-based experiments).
 
-Pure. May import: the standard library, numpy, :mod:`autopilot.model`, :mod:`autopilot.hil`.
+Estimators read the SI :class:`autopilot.hil.sensor_adapter.SensorFrame`, never wire units.
+
+Pure. May import: the standard library, numpy, :mod:`autopilot.model`, :mod:`autopilot.hil`. Not
+:mod:`autopilot.flight` or :mod:`autopilot.shell`.
 """

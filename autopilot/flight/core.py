@@ -8,7 +8,8 @@ methods that apply at the last frame's simulated time and return a :class:`~auto
 Per frame, :meth:`AutopilotCore.step` runs, in this order:
   1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised
      (disarmed, READY, controller reset), mission and parameters kept, a StatusText event;
-  2. the state estimate from the frame (:func:`autopilot.estimation.truth.state_from_frame`; ground truth);
+  2. the state estimate from the frame (the sensor adapter :func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`,
+     then the estimator chosen by EST_SOURCE, :mod:`autopilot.estimation.base`);
   3. parameters re-read when ``ParamStore.version`` changed;
   4. GPS freshness, home, arming checks, landed-state detection, auto-disarm;
   5. mode logic and the mission sequencer (:mod:`autopilot.mission.sequencer`), which says what to fly;
@@ -51,7 +52,15 @@ from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_contr
 from autopilot.control.base import Controller
 from autopilot.control.mixer import Mixer
 from autopilot.control.wind_estimator import WindEstimator
-from autopilot.estimation.truth import geodetic_of, origin_of, state_from_frame
+from autopilot.estimation.base import (
+    Estimator,
+    EstimatorError,
+    EstimatorSource,
+    TruthEstimator,
+    estimator_source,
+    make_estimator,
+    origin_of,
+)
 from autopilot.flight.battery import BatteryModel
 from autopilot.flight.modes import CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
@@ -60,9 +69,9 @@ from autopilot.hil.records import (
     FLAG_LOCKSTEP,
     MODE_FLAG_SAFETY_ARMED,
     HilActuatorControls,
-    HilStateQuaternion,
     SimFrame,
 )
+from autopilot.hil.sensor_adapter import TruthState, sensor_frame_from_sim
 from autopilot.mission.items import MissionItem
 from autopilot.mission.sequencer import (
     Climb,
@@ -241,6 +250,8 @@ class AutopilotCore:
         self._controller: Controller = make_controller(controller, params, airframe)
         self._set_adaptation: Callable[[bool], None] | None = getattr(self._controller, "set_adaptation_enabled", None)
         self._mixer = Mixer(airframe, params)
+        self._estimator: Estimator = TruthEstimator()
+        self._estimator_source = EstimatorSource.TRUTH
         self._guidance = Guidance(GuidanceLimits.from_params(params))
         self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
         self._battery = BatteryModel(params)
@@ -260,7 +271,7 @@ class AutopilotCore:
         self._home: GeoPoint | None = None
         self._home_ned: Vec3 | None = None
         self._state: VehicleState | None = None
-        self._frame_truth: HilStateQuaternion | None = None
+        self._frame_truth: TruthState | None = None
         """The last frame's ground truth (its geodetic position is converted only when asked for)."""
         self._last_reply: HilActuatorControls | None = None
         self._armed = False
@@ -301,6 +312,13 @@ class AutopilotCore:
         self._land_gap_m = p.get("LNDMC_SP_GAP")
         self._land_trigger_s = p.get("LNDMC_TRIG_TIME")
         self._nominal_weight_n = p.get("NOM_MASS") * GRAVITY_M_S2
+        source = estimator_source(p)
+        if source is not self._estimator_source:
+            try:
+                self._estimator = make_estimator(source)
+                self._estimator_source = source
+            except EstimatorError as exc:
+                self._text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
@@ -332,25 +350,24 @@ class AutopilotCore:
     def step(self, frame: SimFrame) -> HilActuatorControls:
         """Run the flight stack for one frame; returns the HIL_ACTUATOR_CONTROLS reply (see the module doc)."""
         t_us = frame.time_usec
-        if self._t_us is not None:
-            if t_us == self._t_us and self._last_reply is not None:
-                return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
-            if frame.is_reset:
-                self._reset("simulator reset")
-            elif t_us < self._t_us:
-                self._reset("simulator time went backwards")
+        if t_us == self._t_us and self._last_reply is not None:
+            return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
+        reset = self._t_us is not None and (frame.is_reset or t_us < self._t_us)
+        if reset:
+            self._reset("simulator reset" if frame.is_reset else "simulator time went backwards")
         dt_s = 0.0 if self._t_us is None else (t_us - self._t_us) * 1e-6
         self._t_us = t_us
         self._now_s = t = t_us * 1e-6
+        sensors = sensor_frame_from_sim(frame, reset)
         if self._origin is None:
-            self._origin = origin_of(frame)
-        state = state_from_frame(frame, self._origin)
+            self._origin = origin_of(sensors)
+        state = self._estimator.update(sensors, self._origin)
         self._state = state
-        self._frame_truth = frame.state
+        self._frame_truth = sensors.truth
         if self.params.version != self._params_version:
             self._sync_params()
 
-        gps = frame.gps
+        gps = sensors.gps
         if gps is not None and gps.fix_type >= GPS_FIX_3D:
             self._last_gps_us = t_us
             self._gps_fix_type = gps.fix_type
@@ -424,7 +441,7 @@ class AutopilotCore:
     def _frame_geo(self) -> tuple[float, float, float]:
         """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
         truth = self._frame_truth
-        return (0.0, 0.0, 0.0) if truth is None else geodetic_of(truth)
+        return (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
 
     def _set_home_here(self) -> None:
         lat, lon, alt = self._frame_geo

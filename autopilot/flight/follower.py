@@ -4,7 +4,8 @@
 no modes, no mission, no arming logic (always armed). Per frame it runs the same pieces the flight core
 (:mod:`autopilot.flight.core`) runs, in the same order:
 
-  1. the state estimate from the frame (:func:`autopilot.estimation.truth.state_from_frame`, NED around ``origin``);
+  1. the state estimate from the frame (the sensor adapter, then
+     :class:`autopilot.estimation.base.TruthEstimator`, NED around ``origin``);
   2. optionally a wind estimator (:mod:`autopilot.control.wind_estimator`), fed the wrench the mixer achieved
      over the period that just ended; with ``compensate`` its force is handed to the controller
      (``set_disturbance_force_ned``) once the estimate is valid; ``extra_estimators`` run alongside,
@@ -30,9 +31,10 @@ from dataclasses import dataclass
 
 from autopilot.control import Controller, WindEstimate, WindEstimator, make_controller, make_wind_estimator
 from autopilot.control.mixer import Mixer
-from autopilot.estimation.truth import state_from_frame
+from autopilot.estimation.base import TruthEstimator
 from autopilot.guidance.trajectory import Trajectory
 from autopilot.hil.records import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, SimFrame
+from autopilot.hil.sensor_adapter import sensor_frame_from_sim
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint
 from autopilot.model.params import ParamStore
 from autopilot.model.types import (
@@ -112,6 +114,7 @@ class TrajectoryFollower:
         self.trajectory = trajectory
         self.origin = origin
         self.mixer = Mixer(airframe, params)
+        self._estimator = TruthEstimator()
         self._start_time_s = start_time_s
         self._control_period_s = control_period_s
         self._prev_time_usec: int | None = None
@@ -140,12 +143,13 @@ class TrajectoryFollower:
     def step(self, frame: SimFrame) -> HilActuatorControls:
         t_usec = frame.time_usec
         prev = self._prev_time_usec
-        if prev is not None and (t_usec < prev or frame.is_reset):
+        reset = prev is not None and (t_usec < prev or frame.is_reset)
+        if reset:
             self.reset()
             prev = None
         dt_s = self._control_period_s if prev is None or t_usec == prev else (t_usec - prev) * 1e-6
         self._prev_time_usec = t_usec
-        state = state_from_frame(frame, self.origin)
+        state = self._estimator.update(sensor_frame_from_sim(frame, reset), self.origin)
         if self._start_time_s is None:
             self._start_time_s = state.time_s
 

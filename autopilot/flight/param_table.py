@@ -8,7 +8,8 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.mission.sequencer` (NAV_ACC_RAD, NAV_MC_ALT_RAD, MIS_TAKEOFF_ALT),
 - :mod:`autopilot.flight.core` (auto-disarm COM_DISARM_*, link-loss timeouts and actions COM_DL_LOSS_T, NAV_DLL_ACT,
   COM_OF_LOSS_T, COM_OBL_ACT, land detector LNDMC_*, WE_TYPE),
-- :mod:`autopilot.flight.battery` (BAT_*).
+- :mod:`autopilot.flight.battery` (BAT_*),
+- :mod:`autopilot.estimation.base` (EST_SOURCE).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 from autopilot import control
 from autopilot.control import mixer
+from autopilot.estimation import base as estimation
 from autopilot.flight import battery, core
 from autopilot.guidance import planner as guidance
 from autopilot.mission import sequencer
@@ -25,6 +27,7 @@ from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
+    + estimation.PARAMS
 )
 
 

@@ -34,6 +34,8 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 from typing import Any
 
+from autopilot.model.units import DEG_E7_PER_DEG
+
 
 class MavCmd(IntEnum):
     """The MAV_CMD values the mission uses (MAVLink common.xml)."""
@@ -118,13 +120,11 @@ RELATIVE_ALT_FRAMES: frozenset[int] = frozenset({MavFrame.GLOBAL_RELATIVE_ALT, M
 NO_POSITION_FRAMES: frozenset[int] = GLOBAL_FRAMES | {MavFrame.MISSION}
 """Frames accepted for items without a position (RTL, DELAY, DO_CHANGE_SPEED)."""
 
-DEG_E7 = 10_000_000
-"""degE7 per degree (MISSION_ITEM_INT x/y in global frames)."""
 
 _INT32_MIN = -(2**31)
 _INT32_MAX = 2**31 - 1
-_LAT_LIMIT_E7 = 90 * DEG_E7
-_LON_LIMIT_E7 = 180 * DEG_E7
+_LAT_LIMIT_E7 = 90 * DEG_E7_PER_DEG
+_LON_LIMIT_E7 = 180 * DEG_E7_PER_DEG
 _PARAM_RESULTS = (
     MissionResult.INVALID_PARAM1,
     MissionResult.INVALID_PARAM2,
@@ -147,12 +147,12 @@ def deg_to_e7(deg: float) -> int:
     """Degrees to degE7 (nearest integer). Raises ValueError for a non-finite value."""
     if not math.isfinite(deg):
         raise ValueError(f"coordinate {deg!r} is not finite")
-    return int(round(deg * DEG_E7))
+    return int(round(deg * DEG_E7_PER_DEG))
 
 
 def e7_to_deg(value_e7: int) -> float:
     """degE7 to degrees (the division is exact to the nearest double, so deg_to_e7 round-trips 7 decimals)."""
-    return value_e7 / DEG_E7
+    return value_e7 / DEG_E7_PER_DEG
 
 
 @dataclass(frozen=True, slots=True)
@@ -243,7 +243,7 @@ class MissionItem:
         """
         frame = int(msg.frame)
         command = int(msg.command)
-        scale = DEG_E7 if frame in GLOBAL_FRAMES else 1
+        scale = DEG_E7_PER_DEG if frame in GLOBAL_FRAMES else 1
         x = _float_coord_to_int(float(msg.x), scale, command, "x", MissionResult.INVALID_PARAM5_X)
         y = _float_coord_to_int(float(msg.y), scale, command, "y", MissionResult.INVALID_PARAM6_Y)
         return cls(
