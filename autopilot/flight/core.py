@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
 from autopilot.control.base import Controller
@@ -62,7 +63,26 @@ from autopilot.estimation.base import (
     origin_of,
 )
 from autopilot.flight.battery import BatteryModel
-from autopilot.flight.modes import CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
+from autopilot.flight.commands import (
+    Arm,
+    ChangeSpeed,
+    Command,
+    CommandSource,
+    Disarm,
+    Hold,
+    Land,
+    OffboardTarget,
+    Reposition,
+    ReturnToLaunch,
+    SetController,
+    SetCurrentItem,
+    SetMode,
+    SetOffboardTarget,
+    SetParam,
+    StartMission,
+    Takeoff,
+)
+from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.records import (
@@ -77,15 +97,14 @@ from autopilot.mission.sequencer import (
     Climb,
     FlyLeg,
     HoldHere,
-    Land,
     MissionItemReached,
     MissionSequencer,
     NavTarget,
     ReturnHome,
     SequencerConfig,
     SpeedChange,
-    SpeedKind,
 )
+from autopilot.mission.sequencer import Land as LandTarget
 from autopilot.model.frames import (
     GRAVITY_M_S2,
     GeoPoint,
@@ -96,7 +115,7 @@ from autopilot.model.frames import (
     ned_from_geodetic,
 )
 from autopilot.model.params import ParamSpec, ParamStore
-from autopilot.model.types import NO_SATURATION, ZERO3, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.types import NO_SATURATION, ZERO3, SpeedKind, TrajectoryPoint, VehicleState, Wrench
 from autopilot.model.vehicle import Airframe
 
 MODE_FLAG_CUSTOM_MODE_ENABLED = 1
@@ -104,22 +123,6 @@ MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 
 
 # ---- records the shell consumes ----------------------------------------------------------------
-
-@dataclass(frozen=True, slots=True)
-class OffboardTarget:
-    """An OFFBOARD setpoint (SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, converted by the shell to NED).
-
-    ``pos_ned_m`` (m, NED around the EKF origin = the first frame's position) and/or ``vel_ned_m_s``
-    (m/s, NED); None = not commanded (a type_mask bit set). With both, the velocity is a feed-forward to
-    the position. ``yaw_rad`` None keeps the heading; ``yaw_rate_rad_s`` turns at that rate when no yaw
-    is given. Limits (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_*, MPC_ACC_*) are applied by guidance.
-    """
-
-    pos_ned_m: Vec3 | None = None
-    vel_ned_m_s: Vec3 | None = None
-    yaw_rad: float | None = None
-    yaw_rate_rad_s: float | None = None
-
 
 @dataclass(frozen=True, slots=True)
 class StatusText:
@@ -228,6 +231,12 @@ _MISSION_COMPLETE = MissionState.COMPLETE
 _MODE_MISSION = FlightMode.MISSION
 _MODE_TAKEOFF = FlightMode.TAKEOFF
 _DESCEND = Phase.DESCEND
+_FS_HOLD: type[Hold | Land | ReturnToLaunch] = Hold
+_OBL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {0: Hold, 1: Land, 2: ReturnToLaunch}
+"""COM_OBL_ACT (PX4): 0 hold, 1 land, 2 RTL."""
+_DLL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {1: Hold, 2: ReturnToLaunch, 3: Land}
+"""NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
+_FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
 _NO_WRENCH = Wrench(0.0, ZERO3)
 """No thrust, no torque (frozen: shared)."""
 _UNUSED_CONTROLS = (0.0,) * 12
@@ -258,6 +267,14 @@ class AutopilotCore:
         self._wind: WindEstimator | None = None
         self._wind_type = 0
         self._params_version = -1
+        self._handlers: dict[type, Callable[[Any, float], CommandResult]] = {
+            Arm: self._do_arm, Disarm: self._do_disarm, Takeoff: self._do_takeoff, Land: self._do_land,
+            ReturnToLaunch: self._do_rtl, Hold: self._do_hold, SetMode: self._do_set_mode,
+            StartMission: self._do_start_mission, SetCurrentItem: self._do_set_current_item,
+            ChangeSpeed: self._do_change_speed, Reposition: self._do_reposition,
+            SetOffboardTarget: self._do_set_offboard_target, SetController: self._do_set_controller,
+            SetParam: self._do_set_param,
+        }
         self._events: list[Event] = []
         self._mode = FlightMode.READY
         self._init_flight_state()
@@ -312,6 +329,8 @@ class AutopilotCore:
         self._land_gap_m = p.get("LNDMC_SP_GAP")
         self._land_trigger_s = p.get("LNDMC_TRIG_TIME")
         self._nominal_weight_n = p.get("NOM_MASS") * GRAVITY_M_S2
+        self._obl_act = int(round(p.get("COM_OBL_ACT")))
+        self._dll_act = int(round(p.get("NAV_DLL_ACT")))
         source = estimator_source(p)
         if source is not self._estimator_source:
             try:
@@ -458,16 +477,17 @@ class AutopilotCore:
     def _on_ground(self) -> bool:
         return self._landed is _ON_GROUND
 
-    def _arming_check(self) -> tuple[bool, str]:
+    def _arming_check(self) -> CommandReason:
+        """Why arming would be refused now (NONE: it would pass)."""
         if self._state is None:
-            return False, "no simulator data yet"
+            return CommandReason.NO_FRAME
         if not self._on_ground():
-            return False, "not landed"
+            return CommandReason.NOT_LANDED
         if not self._gps_ok():
-            return False, "no 3D GPS fix"
+            return CommandReason.NO_GPS
         if self._home is None:
-            return False, "no home position"
-        return True, ""
+            return CommandReason.NO_HOME
+        return CommandReason.NONE
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
@@ -596,7 +616,7 @@ class AutopilotCore:
                 self._emit(ev)
                 self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
             elif isinstance(ev, SpeedChange):
-                self._apply_speed_change(ev)
+                self._apply_speed_change(ev, t)
         if seq.state is _MISSION_COMPLETE:
             self._text(MavSeverity.INFO, "Mission complete")
         target = seq.target
@@ -604,10 +624,9 @@ class AutopilotCore:
             self._planned_target_id = target.target_id
             self._fly_target(t, state, target)
 
-    def _apply_speed_change(self, ev: SpeedChange) -> None:
-        kind = {SpeedKind.HORIZONTAL: "horizontal", SpeedKind.CLIMB: "climb", SpeedKind.DESCENT: "descent"}[ev.kind]
-        now = self._guidance.set_speed(kind, ev.speed_m_s)
-        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {kind} speed {now:.2f} m/s")
+    def _apply_speed_change(self, ev: SpeedChange, t: float) -> None:
+        result = self.apply(ChangeSpeed(ev.speed_m_s, ev.kind, CommandSource.MISSION), t)
+        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {result.text}")
 
     def _plan(self, what: str, plan: Callable[[], None]) -> CommandResult:
         """Run a guidance plan; a generator refusing its input (TrajectoryError) is reported, and the vehicle holds."""
@@ -618,7 +637,7 @@ class AutopilotCore:
             if self._state is not None and self._flying:
                 self._guidance.plan_hold(self._now_s, self._state)
                 self._set_mode(FlightMode.HOLD)
-            return CommandResult.failed(f"{what}: cannot plan: {exc}")
+            return CommandResult.failed(CommandReason.PLAN_FAILED, f"{what}: cannot plan: {exc}")
         return CommandResult.ok()
 
     def _fly_target(self, t: float, state: VehicleState, target: NavTarget) -> None:
@@ -634,7 +653,7 @@ class AutopilotCore:
             self._start_flying()
             self._note_climb_target(target.down_m)
             g.plan_climb(t, state, target.down_m, target.yaw_rad)
-        elif isinstance(target, Land):
+        elif isinstance(target, LandTarget):
             if self._flying:
                 g.plan_land(t, state, self._home_ned[2], target.pos_ned_m, target.yaw_rad)
         elif isinstance(target, ReturnHome):
@@ -648,26 +667,33 @@ class AutopilotCore:
                 g.plan_hold(t, state)
 
     # ---- commands (applied at the last frame's simulated time) ----------------------------------
+    def apply(self, command: Command, t_s: float | None = None) -> CommandResult:
+        """Apply one command record (:mod:`autopilot.flight.commands`) at simulated time ``t_s`` (None: the last
+        frame's time, which is what every caller passes). The one entry for every command source."""
+        handler = self._handlers.get(type(command))
+        if handler is None:
+            return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, f"command {command!r} not supported")
+        return handler(command, self._now_s if t_s is None else t_s)
+
     def _no_frame(self) -> CommandResult | None:
         if self._state is None:
-            return CommandResult.rejected("no simulator data yet")
+            return CommandResult.rejected(CommandReason.NO_FRAME, "no simulator data yet")
         return None
 
-    def arm(self) -> CommandResult:
-        """Arm on the ground when the checks pass (landed, 3D GPS within 1 s, home). Home is set here (PX4)."""
+    def _do_arm(self, cmd: Arm, t_s: float) -> CommandResult:
         if self._armed:
-            return CommandResult.ok("already armed")
+            return CommandResult.ok(CommandReason.ALREADY_ARMED)
         if (r := self._no_frame()) is not None:
             return r
-        ok, reason = self._arming_check()
-        if not ok:
-            if reason == "not landed":
-                return CommandResult.denied("arming denied: not landed")
-            return CommandResult.rejected(f"arming refused: {reason}")
+        reason = self._arming_check()
+        if reason is CommandReason.NOT_LANDED:
+            return CommandResult.denied(reason, "arming denied: not landed")
+        if reason is not CommandReason.NONE:
+            return CommandResult.rejected(reason, f"arming refused: {reason.value}")
         self._armed = True
         self._flying = False
         self._has_flown = False
-        self._ground_since_s = self._now_s
+        self._ground_since_s = t_s
         self._set_home_here()
         self._guidance.clear()
         self._controller.reset()
@@ -678,112 +704,111 @@ class AutopilotCore:
             self._set_mode(FlightMode.READY)
         return CommandResult.ok()
 
-    def disarm(self, force: bool = False) -> CommandResult:
-        """Disarm on the ground; in the air only with ``force`` (MAVSDK kill: the motors stop)."""
+    def _do_disarm(self, cmd: Disarm, t_s: float) -> CommandResult:
         if not self._armed:
-            return CommandResult.ok("already disarmed")
-        if self._flying and not self._on_ground() and not force:
-            return CommandResult.denied("disarm denied: in the air (use force)")
-        self._disarm("Disarmed" if not force else "Disarmed by force")
+            return CommandResult.ok(CommandReason.ALREADY_DISARMED)
+        if self._flying and not self._on_ground() and not cmd.force:
+            return CommandResult.denied(CommandReason.IN_AIR, "disarm denied: in the air (use force)")
+        self._disarm("Disarmed" if not cmd.force else "Disarmed by force")
         return CommandResult.ok()
 
-    def takeoff(self, alt_rel_m: float | None = None) -> CommandResult:
-        """Climb vertically here to ``alt_rel_m`` above home (None/NaN: MIS_TAKEOFF_ALT), then HOLD.
-
-        An absolute target, so a repeated command does not stack; in the air it changes the altitude here.
-        """
+    def _do_takeoff(self, cmd: Takeoff, t_s: float) -> CommandResult:
+        """An absolute target, so a repeated command does not stack; in the air it changes the altitude here."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("takeoff denied: not armed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "takeoff denied: not armed")
+        alt_rel_m = cmd.alt_rel_m
         alt = self.params.get("MIS_TAKEOFF_ALT") if alt_rel_m is None or math.isnan(alt_rel_m) else alt_rel_m
         if not (math.isfinite(alt) and 0.0 < alt <= self.params.spec("MIS_TAKEOFF_ALT").max):
-            return CommandResult.denied(f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                        f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
                                         f"{self.params.spec('MIS_TAKEOFF_ALT').max}]")
         assert self._home_ned is not None and self._state is not None
         down = self._home_ned[2] - alt
         if self._mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None \
                 and abs(self._takeoff_target_down_m - down) < 0.05:
-            return CommandResult.ok("already taking off")
+            return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
         self._set_mode(FlightMode.TAKEOFF)
         self._start_flying()
         self._note_climb_target(down)
         self._takeoff_target_down_m = down
         state = self._state
-        result = self._plan("takeoff", lambda: self._guidance.plan_climb(self._now_s, state, down))
+        result = self._plan("takeoff", lambda: self._guidance.plan_climb(t_s, state, down))
         if result.accepted:
             self._text(MavSeverity.INFO, f"Taking off to {alt:.1f} m")
         return result
 
-    def land(self) -> CommandResult:
+    def _do_land(self, cmd: Land, t_s: float) -> CommandResult:
         """Descend and land here (brakes first); on the ground: accepted, nothing to do."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.ok("already landed")
+            return CommandResult.ok(CommandReason.ALREADY_LANDED)
         if self._mode is FlightMode.LAND:
-            return CommandResult.ok("already landing")
+            return CommandResult.ok(CommandReason.ALREADY_LANDING)
         assert self._state is not None and self._home_ned is not None
         self._set_mode(FlightMode.LAND)
         state, ground = self._state, self._home_ned[2]
-        result = self._plan("land", lambda: self._guidance.plan_land(self._now_s, state, ground))
+        result = self._plan("land", lambda: self._guidance.plan_land(t_s, state, ground))
         if result.accepted:
             self._text(MavSeverity.INFO, "Landing")
         return result
 
-    def return_to_launch(self) -> CommandResult:
+    def _do_rtl(self, cmd: ReturnToLaunch, t_s: float) -> CommandResult:
         """Climb to RTL_RETURN_ALT (if lower), fly home, land. DENIED on the ground."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.denied("RTL denied: on the ground")
+            return CommandResult.denied(CommandReason.ON_GROUND, "RTL denied: on the ground")
         if self._mode is FlightMode.RTL:
-            return CommandResult.ok("already returning")
+            return CommandResult.ok(CommandReason.ALREADY_RETURNING)
         assert self._state is not None and self._home_ned is not None
         self._set_mode(FlightMode.RTL)
         state, home, radius = self._state, self._home_ned, self._sequencer.config.acc_radius_m
-        result = self._plan("RTL", lambda: self._guidance.plan_rtl(self._now_s, state, home, radius))
+        result = self._plan("RTL", lambda: self._guidance.plan_rtl(t_s, state, home, radius))
         if result.accepted:
             self._text(MavSeverity.INFO, "Returning to launch")
         return result
 
-    def hold(self) -> CommandResult:
+    def _do_hold(self, cmd: Hold, t_s: float) -> CommandResult:
         """Hold the current position (brake smoothly); armed on the ground: HOLD mode, staying landed."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("hold denied: disarmed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed")
         if self._mode is FlightMode.HOLD:
-            return CommandResult.ok("already holding")
+            return CommandResult.ok(CommandReason.ALREADY_HOLDING)
         assert self._state is not None
         self._set_mode(FlightMode.HOLD)
         self._takeoff_target_down_m = None
         if self._flying:
-            self._guidance.plan_hold(self._now_s, self._state)
+            self._guidance.plan_hold(t_s, self._state)
         return CommandResult.ok()
 
-    def set_mode(self, mode: FlightMode) -> CommandResult:
-        """Switch mode by name (DO_SET_MODE); each mode has the rules of its command."""
+    def _do_set_mode(self, cmd: SetMode, t_s: float) -> CommandResult:
+        """Switch mode (DO_SET_MODE); each mode has the rules of its command."""
+        mode, src = cmd.mode, cmd.source
         if mode is FlightMode.READY:
             if self._armed and self._flying:
-                return CommandResult.denied("READY denied: in the air")
+                return CommandResult.denied(CommandReason.IN_AIR, "READY denied: in the air")
             self._set_mode(FlightMode.READY)
             return CommandResult.ok()
         if mode is FlightMode.TAKEOFF:
             if self._mode is FlightMode.TAKEOFF:
-                return CommandResult.ok("already taking off")
-            return self.takeoff(None)
+                return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
+            return self._do_takeoff(Takeoff(None, src), t_s)
         if mode is FlightMode.HOLD:
-            return self.hold()
+            return self._do_hold(Hold(src), t_s)
         if mode is FlightMode.MISSION:
-            return self.start_mission(None)
+            return self._do_start_mission(StartMission(None, src), t_s)
         if mode is FlightMode.RTL:
-            return self.return_to_launch()
+            return self._do_rtl(ReturnToLaunch(src), t_s)
         if mode is FlightMode.LAND:
             if not self._armed or not self._flying:
-                return CommandResult.denied("LAND denied: on the ground")
-            return self.land()
-        return self._start_offboard()
+                return CommandResult.denied(CommandReason.ON_GROUND, "LAND denied: on the ground")
+            return self._do_land(Land(src), t_s)
+        return self._start_offboard(t_s)
 
     def _start_sequencer(self, first_seq: int | None) -> bool:
         seq = self._sequencer
@@ -795,74 +820,80 @@ class AutopilotCore:
         self._planned_target_id = None
         return True
 
-    def start_mission(self, first_seq: int | None = None) -> CommandResult:
+    def _do_start_mission(self, cmd: StartMission, t_s: float) -> CommandResult:
         """Fly the mission (MISSION_START / mode MISSION): from ``first_seq`` if given, else resume where it was
         (from item 0 after COMPLETE). Disarmed: MISSION mode is set and the mission starts on arming."""
-        seq = self._sequencer
+        seq, first_seq = self._sequencer, cmd.first_seq
         if seq.total == 0:
-            return CommandResult.denied("mission denied: no mission")
+            return CommandResult.denied(CommandReason.NO_MISSION, "mission denied: no mission")
         if first_seq is not None and not 0 <= first_seq < seq.total:
-            return CommandResult.denied(f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
+            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
+                                        f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
         if self._mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
-            return CommandResult.ok("mission already running")
+            return CommandResult.ok(CommandReason.MISSION_ALREADY_RUNNING)
         if not self._armed:
             if first_seq is not None:
                 seq.set_current(first_seq)
             self._set_mode(FlightMode.MISSION)
-            return CommandResult.ok("mission starts when armed")
+            return CommandResult.ok(CommandReason.MISSION_STARTS_WHEN_ARMED)
         self._set_mode(FlightMode.MISSION)
         self._start_sequencer(first_seq)
         self._text(MavSeverity.INFO, f"Mission started at item {seq.current_seq}")
         return CommandResult.ok()
 
-    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float | None = None) -> CommandResult:
+    def _do_reposition(self, cmd: Reposition, t_s: float) -> CommandResult:
         """Fly to a point (DO_REPOSITION), then hold there (HOLD mode). NaN lat/lon: here; None/NaN alt: keep it."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.denied("reposition denied: on the ground (take off first)")
+            return CommandResult.denied(CommandReason.ON_GROUND, "reposition denied: on the ground (take off first)")
         assert self._state is not None and self._origin is not None
+        lat_deg, lon_deg, alt_amsl_m = cmd.lat_deg, cmd.lon_deg, cmd.alt_amsl_m
         here_lat, here_lon, here_alt = geodetic_from_ned(self._origin, self._state.pos_ned_m)
         lat = here_lat if math.isnan(lat_deg) else lat_deg
         lon = here_lon if math.isnan(lon_deg) else lon_deg
         alt = here_alt if alt_amsl_m is None or math.isnan(alt_amsl_m) else alt_amsl_m
+        bad = CommandReason.INVALID_ARGUMENT
         if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
-            return CommandResult.denied(f"reposition denied: latitude {lat_deg!r}")
+            return CommandResult.denied(bad, f"reposition denied: latitude {lat_deg!r}")
         if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
-            return CommandResult.denied(f"reposition denied: longitude {lon_deg!r}")
+            return CommandResult.denied(bad, f"reposition denied: longitude {lon_deg!r}")
         if not math.isfinite(alt):
-            return CommandResult.denied(f"reposition denied: altitude {alt_amsl_m!r}")
+            return CommandResult.denied(bad, f"reposition denied: altitude {alt_amsl_m!r}")
         target = ned_from_geodetic(self._origin, lat, lon, alt)
         self._set_mode(FlightMode.HOLD)
         self._takeoff_target_down_m = None
         state = self._state
-        return self._plan("reposition", lambda: self._guidance.plan_leg(self._now_s, state, [target],
-                                                                        name="reposition"))
+        return self._plan("reposition", lambda: self._guidance.plan_leg(t_s, state, [target], name="reposition"))
 
-    def set_offboard_target(self, target: OffboardTarget) -> CommandResult:
+    def _do_set_offboard_target(self, cmd: SetOffboardTarget, t_s: float) -> CommandResult:
         """A new offboard setpoint (also marks the stream live, which OFFBOARD mode needs)."""
+        target = cmd.target
         for name, vec in (("pos_ned_m", target.pos_ned_m), ("vel_ned_m_s", target.vel_ned_m_s)):
             if vec is not None and not all(math.isfinite(c) for c in vec):
-                return CommandResult.denied(f"offboard target {name} = {vec!r} is not finite")
+                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                            f"offboard target {name} = {vec!r} is not finite")
         for name, val in (("yaw_rad", target.yaw_rad), ("yaw_rate_rad_s", target.yaw_rate_rad_s)):
             if val is not None and not math.isfinite(val):
-                return CommandResult.denied(f"offboard target {name} = {val!r} is not finite")
+                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                            f"offboard target {name} = {val!r} is not finite")
         self._offboard_target = target
         if self._mode is FlightMode.OFFBOARD:
             self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
                                                target.yaw_rate_rad_s)
         return CommandResult.ok()
 
-    def _start_offboard(self) -> CommandResult:
+    def _start_offboard(self, t_s: float) -> CommandResult:
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("OFFBOARD denied: not armed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "OFFBOARD denied: not armed")
         target = self._offboard_target
         if target is None:
-            return CommandResult.rejected("OFFBOARD refused: no offboard setpoint stream")
+            return CommandResult.rejected(CommandReason.NO_OFFBOARD_STREAM,
+                                          "OFFBOARD refused: no offboard setpoint stream")
         if self._mode is FlightMode.OFFBOARD:
-            return CommandResult.ok("already in offboard")
+            return CommandResult.ok(CommandReason.ALREADY_OFFBOARD)
         assert self._state is not None
         self._set_mode(FlightMode.OFFBOARD)
         self._takeoff_target_down_m = None
@@ -873,32 +904,116 @@ class AutopilotCore:
                                            target.yaw_rate_rad_s)
         return CommandResult.ok()
 
+    def _do_set_current_item(self, cmd: SetCurrentItem, t_s: float) -> CommandResult:
+        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
+        if not self._sequencer.set_current(cmd.seq):
+            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
+                                        f"no mission item {cmd.seq} (mission has {self._sequencer.total})")
+        self._planned_target_id = None
+        return CommandResult.ok()
+
+    def _do_change_speed(self, cmd: ChangeSpeed, t_s: float) -> CommandResult:
+        """MAV_CMD_DO_CHANGE_SPEED (COMMAND_LONG/INT and the mission item alike): the ``kind`` speed; any value
+        <= 0 (-1) or NaN leaves it unchanged. Clipped to the parameter maxima. A command (not the mission's own
+        item) re-plans the current mission leg at the new speed."""
+        speed_m_s, kind = cmd.speed_m_s, cmd.kind
+        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
+            return CommandResult.ok(CommandReason.SPEED_UNCHANGED)
+        try:
+            now = self._guidance.set_speed(kind, speed_m_s)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        if self._mode is FlightMode.MISSION and cmd.source is not CommandSource.MISSION:
+            self._sequencer.restart_target()
+            self._planned_target_id = None
+        return CommandResult.ok(text=f"{kind.value} speed {now:.2f} m/s")
+
+    def _do_set_controller(self, cmd: SetController, t_s: float) -> CommandResult:
+        """Select the controller by name (disarmed only)."""
+        if self._armed:
+            return CommandResult.denied(CommandReason.ARMED, "controller change denied: disarm first")
+        try:
+            controller = make_controller(cmd.name, self.params, self.airframe)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        self._controller = controller
+        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
+        self._controller_name = cmd.name
+        return CommandResult.ok()
+
+    def _do_set_param(self, cmd: SetParam, t_s: float) -> CommandResult:
+        try:
+            self.params.set(cmd.name, cmd.value)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        return CommandResult.ok()
+
+    # ---- the commands as methods (each builds its record and goes through apply) ------------------
+    def arm(self) -> CommandResult:
+        return self.apply(Arm())
+
+    def disarm(self, force: bool = False) -> CommandResult:
+        return self.apply(Disarm(force))
+
+    def takeoff(self, alt_rel_m: float | None = None) -> CommandResult:
+        return self.apply(Takeoff(alt_rel_m))
+
+    def land(self) -> CommandResult:
+        return self.apply(Land())
+
+    def return_to_launch(self) -> CommandResult:
+        return self.apply(ReturnToLaunch())
+
+    def hold(self) -> CommandResult:
+        return self.apply(Hold())
+
+    def set_mode(self, mode: FlightMode) -> CommandResult:
+        return self.apply(SetMode(mode))
+
+    def start_mission(self, first_seq: int | None = None) -> CommandResult:
+        return self.apply(StartMission(first_seq))
+
+    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float | None = None) -> CommandResult:
+        return self.apply(Reposition(lat_deg, lon_deg, alt_amsl_m))
+
+    def set_offboard_target(self, target: OffboardTarget) -> CommandResult:
+        return self.apply(SetOffboardTarget(target))
+
+    def set_current_item(self, seq: int) -> CommandResult:
+        return self.apply(SetCurrentItem(seq))
+
+    def set_speed(self, speed_m_s: float, kind: SpeedKind = SpeedKind.HORIZONTAL) -> CommandResult:
+        return self.apply(ChangeSpeed(speed_m_s, kind))
+
+    def set_controller(self, name: str) -> CommandResult:
+        return self.apply(SetController(name))
+
+    # ---- failsafes (issued as commands with source FAILSAFE) -------------------------------------
     def offboard_link_lost(self) -> None:
         """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
         self._offboard_target = None
         if self._mode is not FlightMode.OFFBOARD:
             return
         self._text(MavSeverity.WARNING, "Offboard setpoints lost")
-        self._failsafe(int(round(self.params.get("COM_OBL_ACT"))), {0: "hold", 1: "land", 2: "rtl"})
+        self._failsafe(_OBL_ACTIONS.get(self._obl_act, _FS_HOLD))
 
     def gcs_link_lost(self) -> None:
         """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
-        action = int(round(self.params.get("NAV_DLL_ACT")))
-        if action == 0 or not (self._armed and self._flying):
+        action = _DLL_ACTIONS.get(self._dll_act)
+        if action is None or not (self._armed and self._flying):
             return
         self._text(MavSeverity.WARNING, "GCS link lost")
-        self._failsafe(action, {1: "hold", 2: "rtl", 3: "land"})
+        self._failsafe(action)
 
-    def _failsafe(self, action: int, table: dict[int, str]) -> None:
-        what = table.get(action, "hold")
+    def _failsafe(self, action: type[Hold | Land | ReturnToLaunch]) -> None:
         if not (self._armed and self._flying):
             if self._mode is FlightMode.OFFBOARD:
                 self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
             return
-        result = {"hold": self.hold, "land": self.land, "rtl": self.return_to_launch}[what]()
+        result = self.apply(action(CommandSource.FAILSAFE))
         if not result.accepted:
-            self.hold()
-        self._text(MavSeverity.WARNING, f"Failsafe: {what}")
+            self.apply(Hold(CommandSource.FAILSAFE))
+        self._text(MavSeverity.WARNING, f"Failsafe: {_FS_NAMES[action]}")
 
     # ---- mission management ---------------------------------------------------------------------
     @property
@@ -926,40 +1041,6 @@ class AutopilotCore:
                 self.hold()
             else:
                 self._set_mode(FlightMode.READY)
-
-    def set_current_item(self, seq: int) -> CommandResult:
-        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
-        if not self._sequencer.set_current(seq):
-            return CommandResult.denied(f"no mission item {seq} (mission has {self._sequencer.total})")
-        self._planned_target_id = None
-        return CommandResult.ok()
-
-    def set_speed(self, speed_m_s: float, kind: str = "horizontal") -> CommandResult:
-        """MAV_CMD_DO_CHANGE_SPEED: ``kind`` "horizontal" (speed types 0, 1), "climb" (2), "descent" (3).
-        -1 (or any value <= 0, NaN) leaves the speed unchanged. Clipped to the parameter maxima."""
-        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
-            return CommandResult.ok("speed unchanged")
-        try:
-            now = self._guidance.set_speed(kind, speed_m_s)
-        except ValueError as exc:
-            return CommandResult.denied(str(exc))
-        if self._mode is FlightMode.MISSION:
-            self._sequencer.restart_target()
-            self._planned_target_id = None
-        return CommandResult.ok(f"{kind} speed {now:.2f} m/s")
-
-    def set_controller(self, name: str) -> CommandResult:
-        """Select the controller by name (disarmed only)."""
-        if self._armed:
-            return CommandResult.denied("controller change denied: disarm first")
-        try:
-            controller = make_controller(name, self.params, self.airframe)
-        except ValueError as exc:
-            return CommandResult.denied(str(exc))
-        self._controller = controller
-        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
-        self._controller_name = name
-        return CommandResult.ok()
 
     # ---- telemetry ------------------------------------------------------------------------------
     @property
@@ -996,7 +1077,8 @@ class AutopilotCore:
         rate = st.rate_frd_rad_s if st is not None else ZERO3
         lat, lon, alt = self._frame_geo
         yaw = euler_from_quat(q)[2]
-        ok, reason = (False, "already armed") if self._armed else self._arming_check()
+        why = CommandReason.ALREADY_ARMED if self._armed else self._arming_check()
+        ok, reason = why is CommandReason.NONE, "" if why is CommandReason.NONE else why.value
         bat = self._battery.estimate
         seq = self._sequencer
         sp = self._setpoint

@@ -43,6 +43,7 @@ from autopilot.mission.items import MissionState
 
 __all__ = [
     "ARDUCOPTER_MODES",
+    "CommandReason",
     "CommandResult",
     "FlightMode",
     "MavLandedState",
@@ -225,34 +226,77 @@ class MavSeverity(IntEnum):
     DEBUG = 7
 
 
+class CommandReason(Enum):
+    """Why a command had the result it had: what code branches on (never on the text)."""
+
+    NONE = "none"
+    """Done as asked."""
+    # accepted, nothing (more) to do: duplicates are idempotent (MAVLINK_REQUIREMENTS.md section 3)
+    ALREADY_ARMED = "already armed"
+    ALREADY_DISARMED = "already disarmed"
+    ALREADY_TAKING_OFF = "already taking off"
+    ALREADY_LANDED = "already landed"
+    ALREADY_LANDING = "already landing"
+    ALREADY_RETURNING = "already returning"
+    ALREADY_HOLDING = "already holding"
+    ALREADY_OFFBOARD = "already in offboard"
+    MISSION_ALREADY_RUNNING = "mission already running"
+    MISSION_STARTS_WHEN_ARMED = "mission starts when armed"
+    SPEED_UNCHANGED = "speed unchanged"
+    # not now (TEMPORARILY_REJECTED) or not allowed (DENIED)
+    NO_FRAME = "no simulator data yet"
+    NOT_LANDED = "not landed"
+    NO_GPS = "no 3D GPS fix"
+    NO_HOME = "no home position"
+    NOT_ARMED = "not armed"
+    ARMED = "armed"
+    IN_AIR = "in the air"
+    ON_GROUND = "on the ground"
+    NO_MISSION = "no mission"
+    NO_SUCH_ITEM = "no such mission item"
+    NO_OFFBOARD_STREAM = "no offboard setpoint stream"
+    INVALID_ARGUMENT = "invalid argument"
+    NOT_AVAILABLE = "not available"
+    # failed / unsupported
+    PLAN_FAILED = "cannot plan"
+    UNSUPPORTED_COMMAND = "unsupported command"
+    UNSUPPORTED_MODE = "unsupported mode"
+    UNSUPPORTED_FRAME = "unsupported frame"
+
+
+_NONE = CommandReason.NONE
+
+
 @dataclass(frozen=True, slots=True)
 class CommandResult:
-    """The outcome of a command to the core: the MAV_RESULT for the COMMAND_ACK, and why (for STATUSTEXT)."""
+    """The outcome of a command to the core: the MAV_RESULT for the COMMAND_ACK, why (an enum, for code) and a
+    text for people (STATUSTEXT, logs; "" when there is nothing to say)."""
 
     result: MavResult
-    reason: str = ""
+    reason: CommandReason = _NONE
+    text: str = ""
 
     @property
     def accepted(self) -> bool:
         return self.result is MavResult.ACCEPTED
 
     @classmethod
-    def ok(cls, reason: str = "") -> CommandResult:
-        return cls(MavResult.ACCEPTED, reason)
+    def ok(cls, reason: CommandReason = _NONE, text: str = "") -> CommandResult:
+        return cls(MavResult.ACCEPTED, reason, text or ("" if reason is _NONE else reason.value))
 
     @classmethod
-    def denied(cls, reason: str) -> CommandResult:
-        return cls(MavResult.DENIED, reason)
+    def denied(cls, reason: CommandReason, text: str = "") -> CommandResult:
+        return cls(MavResult.DENIED, reason, text)
 
     @classmethod
-    def rejected(cls, reason: str) -> CommandResult:
+    def rejected(cls, reason: CommandReason, text: str = "") -> CommandResult:
         """TEMPORARILY_REJECTED: valid, but not now (e.g. arming checks not yet passing)."""
-        return cls(MavResult.TEMPORARILY_REJECTED, reason)
+        return cls(MavResult.TEMPORARILY_REJECTED, reason, text)
 
     @classmethod
-    def failed(cls, reason: str) -> CommandResult:
-        return cls(MavResult.FAILED, reason)
+    def failed(cls, reason: CommandReason, text: str = "") -> CommandResult:
+        return cls(MavResult.FAILED, reason, text)
 
     @classmethod
-    def unsupported(cls, reason: str) -> CommandResult:
-        return cls(MavResult.UNSUPPORTED, reason)
+    def unsupported(cls, reason: CommandReason, text: str = "") -> CommandResult:
+        return cls(MavResult.UNSUPPORTED, reason, text)

@@ -33,11 +33,27 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from autopilot.flight.commands import (
+    Arm,
+    ChangeSpeed,
+    Command,
+    CommandSource,
+    Disarm,
+    Hold,
+    Land,
+    Reposition,
+    ReturnToLaunch,
+    SetCurrentItem,
+    SetMode,
+    SetParam,
+    StartMission,
+    Takeoff,
+)
 from autopilot.flight.modes import CommandResult, FlightMode
 from autopilot.hil.records import SimFrame
 from autopilot.mission.items import MissionItem
@@ -66,6 +82,24 @@ ACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "param": (("name", "value"), ()),
 }
 _COMMON = ("at_s", "action", "retry_s")
+_S = CommandSource.SCRIPT
+_DECODERS: dict[str, Callable[[dict[str, Any]], Command]] = {
+    # action -> its command record, from the validated keys
+    "arm": lambda a: Arm(_S),
+    "disarm": lambda a: Disarm(bool(a.get("force", False)), _S),
+    "takeoff": lambda a: Takeoff(a.get("alt_m"), _S),
+    "land": lambda a: Land(_S),
+    "rtl": lambda a: ReturnToLaunch(_S),
+    "hold": lambda a: Hold(_S),
+    "mission_start": lambda a: StartMission(a.get("seq"), _S),
+    "mode": lambda a: SetMode(FlightMode.from_name(a["name"]), _S),
+    "set_current": lambda a: SetCurrentItem(int(a["seq"]), _S),
+    "speed": lambda a: ChangeSpeed(float(a["speed_m_s"]), source=_S),
+    "reposition": lambda a: Reposition(float(a["lat_deg"]), float(a["lon_deg"]), a.get("alt_m"), _S),
+    "param": lambda a: SetParam(str(a["name"]), float(a["value"]), _S),
+}
+if set(_DECODERS) != set(ACTIONS):  # pragma: no cover - a programming error, caught at import
+    raise ImportError("script actions and their decoders differ")
 
 
 class ScriptError(ValueError):
@@ -82,6 +116,8 @@ class ScriptCommand:
     action: str
     args: tuple[tuple[str, Any], ...] = ()
     retry_s: float = 0.0
+    command: Command = field(default=Arm(CommandSource.SCRIPT), compare=False)
+    """The record the action decodes into (:mod:`autopilot.flight.commands`), built by :func:`parse_script`."""
 
     def arg(self, key: str, default: Any = None) -> Any:
         for k, v in self.args:
@@ -145,7 +181,7 @@ def _check_command(raw: Any, index: int, source: str) -> ScriptCommand:
         else:
             value = float(_number(value, where, key))
         args.append((key, value))
-    return ScriptCommand(index, at_s, action, tuple(args), retry_s)
+    return ScriptCommand(index, at_s, action, tuple(args), retry_s, _DECODERS[action](dict(args)))
 
 
 def parse_script(text: str, source: str = "<script>") -> Script:
@@ -199,37 +235,8 @@ class Script:
 
 
 def apply(core: AutopilotCore, cmd: ScriptCommand) -> CommandResult:
-    """Apply one command to the core; returns its result (a ``param`` is set directly in the store)."""
-    a = cmd.action
-    if a == "arm":
-        return core.arm()
-    if a == "disarm":
-        return core.disarm(force=bool(cmd.arg("force", False)))
-    if a == "takeoff":
-        return core.takeoff(cmd.arg("alt_m"))
-    if a == "land":
-        return core.land()
-    if a == "rtl":
-        return core.return_to_launch()
-    if a == "hold":
-        return core.hold()
-    if a == "mission_start":
-        return core.start_mission(cmd.arg("seq"))
-    if a == "mode":
-        return core.set_mode(FlightMode.from_name(cmd.arg("name")))
-    if a == "set_current":
-        return core.set_current_item(int(cmd.arg("seq")))
-    if a == "speed":
-        return core.set_speed(float(cmd.arg("speed_m_s")))
-    if a == "reposition":
-        return core.reposition(float(cmd.arg("lat_deg")), float(cmd.arg("lon_deg")), cmd.arg("alt_m"))
-    if a == "param":
-        try:
-            core.params.set(str(cmd.arg("name")), float(cmd.arg("value")))
-        except ValueError as exc:
-            return CommandResult.denied(str(exc))
-        return CommandResult.ok()
-    raise ScriptError(f"unknown action {a!r}")  # parse_script admits none
+    """Apply one command to the core (its record, decoded at parse time, through ``core.apply``)."""
+    return core.apply(cmd.command)
 
 
 @dataclass(frozen=True, slots=True)

@@ -47,7 +47,7 @@ from autopilot.guidance.trajectory import Hold, Trajectory, TrajectoryError, pla
 from autopilot.guidance.trajectory.plan import PlanKind
 from autopilot.model.frames import Vec3, euler_from_quat, wrap_pi
 from autopilot.model.params import ParamSpec, ParamStore
-from autopilot.model.types import ZERO3, TrajectoryPoint, VehicleState
+from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleState
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("MPC_XY_CRUISE", 2.0, 0.1, 20.0, "m/s", "Horizontal speed of mission legs and repositions"),
@@ -407,21 +407,21 @@ class Guidance:
         if self._offboard is not None:
             self._offboard.limits = self._effective()
 
-    def set_speed(self, kind: str, speed_m_s: float | None) -> float | None:
-        """Override the ``"horizontal"``, ``"climb"`` or ``"descent"`` speed (None: back to the parameter).
+    def set_speed(self, kind: SpeedKind, speed_m_s: float | None) -> float | None:
+        """Override the horizontal, climb or descent speed (None: back to the parameter).
         Clipped to the parameter maxima; returns the speed now in force (None for no override)."""
         if speed_m_s is not None and not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
             raise ValueError(f"speed_m_s must be a finite number > 0 or None, got {speed_m_s!r}")
-        if kind == "horizontal":
+        if kind is SpeedKind.HORIZONTAL:
             self._cruise_override = None if speed_m_s is None else min(speed_m_s, self.limits.max_xy_m_s)
             return self._cruise_override
-        if kind == "climb":
+        if kind is SpeedKind.CLIMB:
             self._up_override = None if speed_m_s is None else min(speed_m_s, self.limits.up_m_s)
             return self._up_override
-        if kind == "descent":
+        if kind is SpeedKind.DESCENT:
             self._down_override = None if speed_m_s is None else min(speed_m_s, self.limits.down_m_s)
             return self._down_override
-        raise ValueError(f"speed kind must be 'horizontal', 'climb' or 'descent', got {kind!r}")
+        raise ValueError(f"speed kind must be a SpeedKind, got {kind!r}")
 
     def reset_speeds(self) -> None:
         self._cruise_override = self._up_override = self._down_override = None

@@ -52,6 +52,7 @@ from enum import Enum
 from autopilot.mission.items import MavCmd, MissionItem, MissionState
 from autopilot.model.frames import GeoPoint, Vec3, ned_from_geodetic, wrap_pi
 from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import SpeedKind, speed_kind_from_mav
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("NAV_ACC_RAD", 1.0, 0.05, 200.0, "m",
@@ -96,12 +97,6 @@ class MissionItemReached:
     """An item was reached (broadcast MISSION_ITEM_REACHED(seq))."""
 
     seq: int
-
-
-class SpeedKind(Enum):
-    HORIZONTAL = "horizontal"
-    CLIMB = "climb"
-    DESCENT = "descent"
 
 
 @dataclass(frozen=True, slots=True)
@@ -554,6 +549,4 @@ def _speed_change(item: MissionItem) -> SpeedChange | None:
     speed = item.param2
     if not math.isfinite(speed) or speed <= 0.0:
         return None  # -1 (or NaN, 0): unchanged
-    kind_code = int(item.param1) if math.isfinite(item.param1) else 1
-    kind = {2: SpeedKind.CLIMB, 3: SpeedKind.DESCENT}.get(kind_code, SpeedKind.HORIZONTAL)
-    return SpeedChange(item.seq, kind, float(speed))
+    return SpeedChange(item.seq, speed_kind_from_mav(item.param1), float(speed))

@@ -11,7 +11,9 @@ assignment still raises ``FrozenInstanceError``), with an ``__init__`` about twi
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
+from enum import Enum
 from typing import Any, TypeVar
 
 from autopilot.model.frames import QUAT_IDENTITY, Quat, Vec3
@@ -143,3 +145,18 @@ class MixerOutput:
     thrusts_n: tuple[float, float, float, float]
     achieved: Wrench
     saturation: Saturation
+
+
+class SpeedKind(Enum):
+    """Which speed a DO_CHANGE_SPEED sets (guidance's override); the value is the name for messages."""
+
+    HORIZONTAL = "horizontal"
+    CLIMB = "climb"
+    DESCENT = "descent"
+
+
+def speed_kind_from_mav(speed_type: float) -> SpeedKind:
+    """MAV_CMD_DO_CHANGE_SPEED param1 (SPEED_TYPE: 0 airspeed, 1 ground speed, 2 climb, 3 descent; NaN: 1) as a
+    :class:`SpeedKind`. The one decoder, for the mission item and COMMAND_LONG/INT alike."""
+    code = int(speed_type) if math.isfinite(speed_type) else 1
+    return {2: SpeedKind.CLIMB, 3: SpeedKind.DESCENT}.get(code, SpeedKind.HORIZONTAL)

@@ -43,7 +43,29 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.flight.modes import CommandResult, FlightMode, MavResult, MavSeverity, decode_do_set_mode
+from autopilot.flight.commands import (
+    Arm,
+    ChangeSpeed,
+    Disarm,
+    Hold,
+    Land,
+    Reposition,
+    ReturnToLaunch,
+    SetCurrentItem,
+    SetMode,
+    StartMission,
+    Takeoff,
+)
+from autopilot.flight.commands import Command as FlightCommand
+from autopilot.flight.modes import (
+    CommandReason,
+    CommandResult,
+    FlightMode,
+    MavResult,
+    MavSeverity,
+    decode_do_set_mode,
+)
+from autopilot.model.units import DEG_PER_DEG_E7
 from autopilot.shell.telemetry import MSG_ID_PROTOCOL_VERSION, MessageFactory, Snapshot, StreamSchedule
 
 if TYPE_CHECKING:
@@ -110,6 +132,9 @@ class CommandReply:
     duplicate: bool = False
 
 
+_BAD = CommandReason.INVALID_ARGUMENT
+
+
 def _nan(v: float) -> bool:
     return math.isnan(v)
 
@@ -140,8 +165,8 @@ class CommandHandler:
         self.executed += 1
         if cmd.command not in _INFO_COMMANDS:
             self._recent[(link_key,) + cmd.key()] = (now, reply.result)
-        if not reply.result.accepted and reply.result.reason:
-            reply.to_sender.extend(self._factory.statustext(MavSeverity.WARNING, reply.result.reason))
+        if not reply.result.accepted and reply.result.text:
+            reply.to_sender.extend(self._factory.statustext(MavSeverity.WARNING, reply.result.text))
         return reply
 
     def _forget_old(self, now: float) -> None:
@@ -152,34 +177,60 @@ class CommandHandler:
     def _execute(self, cmd: Command, schedule: StreamSchedule, now: float) -> CommandReply:
         c = cmd.command
         p = cmd.params
-        core = self._core
-        if c == m2.MAV_CMD_COMPONENT_ARM_DISARM:
-            return CommandReply(self._arm_disarm(p[0], p[1]))
-        if c == m2.MAV_CMD_DO_SET_MODE:
-            return CommandReply(self._set_mode(p[0], p[1], p[2]))
-        if c == m2.MAV_CMD_MISSION_START:
-            first = None if _nan(p[0]) or p[0] < 0 else int(p[0])
-            return CommandReply(core.start_mission(first))
-        if c == m2.MAV_CMD_NAV_TAKEOFF:
-            return CommandReply(self._takeoff(cmd))
-        if c == m2.MAV_CMD_NAV_LAND:
-            return CommandReply(core.land())
-        if c == m2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return CommandReply(core.return_to_launch())
-        if c == m2.MAV_CMD_DO_REPOSITION:
-            return CommandReply(self._reposition(cmd))
-        if c == m2.MAV_CMD_DO_CHANGE_SPEED:
-            if _nan(p[1]) or p[1] < 0:
-                return CommandReply(CommandResult.ok("no speed change"))
-            return CommandReply(core.set_speed(p[1]))
         if c == m2.MAV_CMD_DO_SET_MISSION_CURRENT:
             return self._set_mission_current(p[0])
+        if c in _INFO_COMMANDS:
+            return self._info(cmd, schedule, now)
+        decoded = self._decode(cmd)
+        if isinstance(decoded, CommandResult):
+            return CommandReply(decoded)
+        if isinstance(decoded, Arm) and not self._sim_alive():
+            return CommandReply(CommandResult.rejected(CommandReason.NO_FRAME, "Arming denied: no simulator frames"))
+        if isinstance(decoded, tuple):  # DO_REPOSITION with a speed: the speed first, then the position
+            speed = self._core.apply(decoded[0])
+            if not speed.accepted:
+                return CommandReply(speed)
+            decoded = decoded[1]
+        return CommandReply(self._core.apply(decoded))
+
+    def _decode(self, cmd: Command) -> FlightCommand | tuple[ChangeSpeed, Reposition] | CommandResult:
+        """The flight command record a COMMAND_LONG/INT asks for, or the result that refuses it undecoded."""
+        c = cmd.command
+        p = cmd.params
+        if c == m2.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] == 1.0:
+                return Arm()
+            if p[0] == 0.0:
+                return Disarm(force=p[1] == FORCE_MAGIC)
+            return CommandResult.denied(_BAD, f"ARM_DISARM: param1 must be 0 or 1, got {p[0]:g}")
+        if c == m2.MAV_CMD_DO_SET_MODE:
+            return self._decode_set_mode(p[0], p[1], p[2])
+        if c == m2.MAV_CMD_MISSION_START:
+            return StartMission(None if _nan(p[0]) or p[0] < 0 else int(p[0]))
+        if c == m2.MAV_CMD_NAV_TAKEOFF:
+            return self._decode_takeoff(cmd)
+        if c == m2.MAV_CMD_NAV_LAND:
+            return Land()
+        if c == m2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return ReturnToLaunch()
+        if c == m2.MAV_CMD_DO_REPOSITION:
+            return self._decode_reposition(cmd)
+        if c == m2.MAV_CMD_DO_CHANGE_SPEED:
+            if _nan(p[1]) or p[1] < 0:
+                return CommandResult.ok(CommandReason.SPEED_UNCHANGED, "no speed change")
+            return ChangeSpeed(p[1])
         if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] == 0:
-                return CommandReply(core.hold())
+                return Hold()
             if p[0] == 1:
-                return CommandReply(core.set_mode(FlightMode.MISSION))
-            return CommandReply(CommandResult.denied(f"DO_PAUSE_CONTINUE: param1 must be 0 or 1, got {p[0]:g}"))
+                return SetMode(FlightMode.MISSION)
+            return CommandResult.denied(_BAD, f"DO_PAUSE_CONTINUE: param1 must be 0 or 1, got {p[0]:g}")
+        log.info("command %d from %d/%d is not supported", c, cmd.src_system, cmd.src_component)
+        return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND)
+
+    def _info(self, cmd: Command, schedule: StreamSchedule, now: float) -> CommandReply:
+        c = cmd.command
+        p = cmd.params
         if c == m2.MAV_CMD_SET_MESSAGE_INTERVAL:
             return self._set_message_interval(p[0], p[1], schedule, now)
         if c == m2.MAV_CMD_GET_MESSAGE_INTERVAL:
@@ -190,95 +241,83 @@ class CommandHandler:
             return self._request_message(float(m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
         if c == m2.MAV_CMD_REQUEST_PROTOCOL_VERSION:
             return self._request_message(float(MSG_ID_PROTOCOL_VERSION))
-        if c == m2.MAV_CMD_GET_HOME_POSITION:
-            return self._request_message(float(m2.MAVLINK_MSG_ID_HOME_POSITION))
-        log.info("command %d from %d/%d is not supported", c, cmd.src_system, cmd.src_component)
-        return CommandReply(CommandResult(MavResult.UNSUPPORTED, ""))
+        return self._request_message(float(m2.MAVLINK_MSG_ID_HOME_POSITION))  # GET_HOME_POSITION
 
-    # ---- commands -------------------------------------------------------------------------------
-    def _arm_disarm(self, p1: float, p2: float) -> CommandResult:
-        if p1 == 1.0:
-            if not self._sim_alive():
-                return CommandResult.rejected("Arming denied: no simulator frames")
-            return self._core.arm()
-        if p1 == 0.0:
-            return self._core.disarm(force=p2 == FORCE_MAGIC)
-        return CommandResult.denied(f"ARM_DISARM: param1 must be 0 or 1, got {p1:g}")
-
-    def _set_mode(self, p1: float, p2: float, p3: float) -> CommandResult:
+    # ---- decoders -------------------------------------------------------------------------------
+    def _decode_set_mode(self, p1: float, p2: float, p3: float) -> SetMode | CommandResult:
         snap = self._snapshot()
         live = bool(snap.status.offboard_stream_live) if snap.status is not None else False
         try:
             mode = decode_do_set_mode(p1, p2, p3, offboard_stream_live=live)
         except ValueError as exc:
-            return CommandResult.denied(f"DO_SET_MODE: {exc}")
+            return CommandResult.denied(_BAD, f"DO_SET_MODE: {exc}")
         if mode is None:
-            return CommandResult.unsupported(f"mode {p1:g}/{p2:g}/{p3:g} not supported")
-        return self._core.set_mode(mode)
+            return CommandResult.unsupported(CommandReason.UNSUPPORTED_MODE, f"mode {p1:g}/{p2:g}/{p3:g} not supported")
+        return SetMode(mode)
 
     def _home_alt_m(self) -> float | None:
         st = self._snapshot().status
         return None if st is None or st.home is None else st.home.alt_m
 
-    def _takeoff(self, cmd: Command) -> CommandResult:
+    def _decode_takeoff(self, cmd: Command) -> Takeoff | CommandResult:
         z = cmd.params[6]
         if _nan(z):
-            return self._core.takeoff(None)
+            return Takeoff(None)
         if cmd.frame is None or cmd.frame in GLOBAL_RELATIVE_FRAMES:
-            return self._core.takeoff(z)
+            return Takeoff(z)
         if cmd.frame in GLOBAL_AMSL_FRAMES:
             home_alt = self._home_alt_m()
             if home_alt is None:
-                return CommandResult.rejected("Takeoff denied: no home position yet")
-            return self._core.takeoff(z - home_alt)
-        return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, f"NAV_TAKEOFF: frame {cmd.frame} not supported")
+                return CommandResult.rejected(CommandReason.NO_HOME, "Takeoff denied: no home position yet")
+            return Takeoff(z - home_alt)
+        return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, CommandReason.UNSUPPORTED_FRAME,
+                             f"NAV_TAKEOFF: frame {cmd.frame} not supported")
 
-    def _reposition(self, cmd: Command) -> CommandResult:
+    def _decode_reposition(self, cmd: Command) -> Reposition | tuple[ChangeSpeed, Reposition] | CommandResult:
         p = cmd.params
         if cmd.frame is None:
             lat, lon, alt = p[4], p[5], (None if _nan(p[6]) else p[6])
         elif cmd.frame in GLOBAL_AMSL_FRAMES or cmd.frame in GLOBAL_RELATIVE_FRAMES:
-            lat, lon = p[4] * 1e-7, p[5] * 1e-7
+            lat, lon = p[4] * DEG_PER_DEG_E7, p[5] * DEG_PER_DEG_E7
             alt = None if _nan(p[6]) else p[6]
             if alt is not None and cmd.frame in GLOBAL_RELATIVE_FRAMES:
                 home_alt = self._home_alt_m()
                 if home_alt is None:
-                    return CommandResult.rejected("Reposition denied: no home position yet")
+                    return CommandResult.rejected(CommandReason.NO_HOME, "Reposition denied: no home position yet")
                 alt += home_alt
         else:
-            return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME,
+            return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, CommandReason.UNSUPPORTED_FRAME,
                                  f"DO_REPOSITION: frame {cmd.frame} not supported (use a global frame)")
         if not (math.isfinite(lat) and -90.0 <= lat <= 90.0 and math.isfinite(lon) and -180.0 <= lon <= 180.0):
-            return CommandResult.denied(f"DO_REPOSITION: invalid position {lat!r}, {lon!r}")
+            return CommandResult.denied(_BAD, f"DO_REPOSITION: invalid position {lat!r}, {lon!r}")
+        target = Reposition(lat, lon, alt)
         if math.isfinite(p[0]) and p[0] > 0:
-            speed = self._core.set_speed(p[0])
-            if not speed.accepted:
-                return speed
-        return self._core.reposition(lat, lon, alt)
+            return ChangeSpeed(p[0]), target
+        return target
 
     def _set_mission_current(self, p1: float) -> CommandReply:
         if _nan(p1) or p1 < 0 or p1 != int(p1):
-            return CommandReply(CommandResult.denied(f"DO_SET_MISSION_CURRENT: invalid item {p1!r}"))
-        result = self._core.set_current_item(int(p1))
+            return CommandReply(CommandResult.denied(_BAD, f"DO_SET_MISSION_CURRENT: invalid item {p1!r}"))
+        result = self._core.apply(SetCurrentItem(int(p1)))
         reply = CommandReply(result)
         if result.accepted:
             reply.broadcast.append(self._factory.mission_current(self._snapshot()))
-        elif not result.reason:
-            reply.result = CommandResult(result.result, f"Cannot set current mission item {int(p1)}")
+        elif not result.text:
+            reply.result = CommandResult(result.result, result.reason, f"Cannot set current mission item {int(p1)}")
         return reply
 
     def _set_message_interval(self, p1: float, p2: float, schedule: StreamSchedule, now: float) -> CommandReply:
         if not (math.isfinite(p1) and math.isfinite(p2)):
-            return CommandReply(CommandResult.denied("SET_MESSAGE_INTERVAL: message id and interval required"))
+            return CommandReply(CommandResult.denied(_BAD, "SET_MESSAGE_INTERVAL: message id and interval required"))
         if not schedule.set_interval_us(int(p1), p2, now):
             log.info("SET_MESSAGE_INTERVAL for message %d denied: not a stream of this vehicle", int(p1))
-            return CommandReply(CommandResult(MavResult.DENIED, ""))
+            return CommandReply(CommandResult.denied(CommandReason.NOT_AVAILABLE))
         log.debug("message %d interval set to %g us on one link", int(p1), p2)
         return CommandReply(CommandResult.ok())
 
     def _get_message_interval(self, p1: float, schedule: StreamSchedule) -> CommandReply:
         if not math.isfinite(p1):
-            return CommandReply(CommandResult.denied("GET_MESSAGE_INTERVAL: message id required"))
+            return CommandReply(CommandResult.denied(_BAD, "GET_MESSAGE_INTERVAL: message id required"))
         msg_id = int(p1)
         if schedule.knows(msg_id):
             iv = schedule.interval_s(msg_id)
@@ -291,12 +330,12 @@ class CommandHandler:
 
     def _request_message(self, p1: float) -> CommandReply:
         if not math.isfinite(p1) or p1 < 0:
-            return CommandReply(CommandResult.denied("REQUEST_MESSAGE: message id required"))
+            return CommandReply(CommandResult.denied(_BAD, "REQUEST_MESSAGE: message id required"))
         msg_id = int(p1)
         if not self._factory.can_build(msg_id):
             log.info("REQUEST_MESSAGE for message %d denied: this vehicle does not send it", msg_id)
-            return CommandReply(CommandResult(MavResult.DENIED, ""))
+            return CommandReply(CommandResult.denied(CommandReason.NOT_AVAILABLE))
         msg = self._factory.build(msg_id, self._snapshot())
         if msg is None:
-            return CommandReply(CommandResult(MavResult.TEMPORARILY_REJECTED, ""))
+            return CommandReply(CommandResult.rejected(CommandReason.NOT_AVAILABLE))
         return CommandReply(CommandResult.ok(), to_sender=[msg])

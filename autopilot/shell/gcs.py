@@ -494,7 +494,7 @@ class GcsDispatcher:
         if result.accepted:
             self.last_offboard_s = now
         else:
-            self._warn_offboard(result.reason, now)
+            self._warn_offboard(result.text, now)
 
     def _offboard_global(self, msg: Any, now: float) -> None:
         mask = int(msg.type_mask)
@@ -525,4 +525,4 @@ class GcsDispatcher:
         if result.accepted:
             self.last_offboard_s = now
         else:
-            self._warn_offboard(result.reason, now)
+            self._warn_offboard(result.text, now)

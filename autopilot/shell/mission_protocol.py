@@ -107,7 +107,7 @@ class SetCurrentVerdict(Protocol):
     def accepted(self) -> bool: ...
 
     @property
-    def reason(self) -> str: ...
+    def text(self) -> str: ...
 
 
 def make_mav(sysid: int, compid: int) -> mavlink2.MAVLink:
@@ -417,7 +417,7 @@ class MissionProtocol:
         if isinstance(verdict, bool):
             accepted, reason = verdict, "refused"
         else:
-            accepted, reason = verdict.accepted, verdict.reason
+            accepted, reason = verdict.accepted, verdict.text
         if not accepted:
             return [self._text(owner, MAV_SEVERITY_WARNING, f"Set current item {seq} failed: {reason}")]
         if self._mission_current is not None:

@@ -100,7 +100,7 @@ def test_takeoff_to_default_altitude_and_hold(airframe: Airframe) -> None:
     assert f.core.takeoff(math.nan).accepted  # MAVSDK sends NaN: MIS_TAKEOFF_ALT, 2.5 m
     f.run(0.5)
     again = f.core.takeoff(None)  # a retried command while taking off does not stack
-    assert again.accepted and again.reason == "already taking off"
+    assert again.accepted and again.text == "already taking off"
     assert f.core.status().landed_state is MavLandedState.TAKEOFF
     status = f.run_until(lambda s: s.mode is FlightMode.HOLD, 10.0)
     assert status.alt_rel_m == pytest.approx(2.5, abs=0.05)
@@ -136,7 +136,7 @@ def test_four_waypoint_mission_reaches_every_item_and_lands_with_auto_disarm(air
     f.arm_when_ready()
     # WHEN the mission is started on the ground
     assert f.core.set_mode(FlightMode.MISSION).accepted
-    assert f.core.start_mission().reason == "mission already running"
+    assert f.core.start_mission().text == "mission already running"
     f.run_until(lambda s: not s.armed, 60.0)
     # THEN every item was reached in order, the vehicle landed at home and disarmed itself ~2 s later
     assert f.reached() == [0, 1, 2, 3, 4, 5]
@@ -177,7 +177,7 @@ def test_return_to_launch_climbs_to_the_return_altitude_and_lands_at_home(airfra
                 and math.hypot(*s.vel_ned_m_s) < 0.05, 15.0)
     start = len(f.statuses)
     assert f.core.return_to_launch().accepted
-    assert f.core.return_to_launch().reason == "already returning"
+    assert f.core.return_to_launch().text == "already returning"
     f.run_until(lambda s: not s.armed, 40.0)
     flown = f.statuses[start:]
     top = max(s.alt_rel_m for s in flown)
@@ -191,14 +191,14 @@ def test_return_to_launch_climbs_to_the_return_altitude_and_lands_at_home(airfra
 def test_land_here_and_auto_disarm(airframe: Airframe) -> None:
     f = Flight(airframe, controller="geometric")
     f.arm_when_ready()
-    assert f.core.land().reason == "already landed"
+    assert f.core.land().text == "already landed"
     f.core.takeoff(3.0)
     f.run_until(lambda s: s.mode is FlightMode.HOLD, 10.0)
     before = f.core.status().pos_ned_m
     assert f.core.land().accepted
     f.run(1.0)
     assert f.core.status().landed_state is MavLandedState.LANDING
-    assert f.core.land().reason == "already landing"
+    assert f.core.land().text == "already landing"
     f.run_until(lambda s: s.landed_state is MavLandedState.ON_GROUND, 15.0)
     assert f.core.status().armed
     f.run_until(lambda s: not s.armed, 2.5)
@@ -216,7 +216,7 @@ def test_arming_rules(airframe: Airframe) -> None:
     status = f.core.status()
     assert not status.gps_ok and status.home is None and not status.arming_ok
     refused = f.core.arm()
-    assert refused.result is MavResult.TEMPORARILY_REJECTED and "GPS" in refused.reason
+    assert refused.result is MavResult.TEMPORARILY_REJECTED and "GPS" in refused.text
     f.frame_filter = None
     f.arm_when_ready()
     assert f.core.status().home is not None
@@ -228,7 +228,7 @@ def test_arming_rules(airframe: Airframe) -> None:
     f.run_until(lambda s: math.hypot(*s.vel_ned_m_s) < 0.02, 10.0)  # hovering, at rest
     assert f.core.disarm(force=True).accepted
     denied = f.core.arm()  # at once, still at rest in the air
-    assert denied.result is MavResult.DENIED and "not landed" in denied.reason
+    assert denied.result is MavResult.DENIED and "not landed" in denied.text
     f.run(0.2)
     assert f.core.status().landed_state is MavLandedState.IN_AIR
     assert f.core.arm().result is MavResult.DENIED
@@ -307,7 +307,7 @@ def test_mission_mode_set_before_arming_and_a_speed_change_item(airframe: Airfra
     land = MissionItem(seq=3, frame=MavFrame.GLOBAL_RELATIVE_ALT_INT, command=MavCmd.NAV_LAND, x=0, y=0, z=0.0)
     f.core.set_mission([item(0, 6, 0, 2.5), speed, item(2, 0, 0, 2.5), land])
     f.run(0.5)
-    assert f.core.set_mode(FlightMode.MISSION).reason == "mission starts when armed"
+    assert f.core.set_mode(FlightMode.MISSION).text == "mission starts when armed"
     assert f.core.status().mode is FlightMode.MISSION and not f.core.status().armed
     f.arm_when_ready()
     assert f.core.status().mission_state is MissionState.ACTIVE
@@ -373,7 +373,7 @@ def test_a_plan_the_generators_refuse_is_reported_and_the_vehicle_holds(airframe
 
     monkeypatch.setattr(f.core._guidance, "plan_land", refuse)
     result = f.core.land()
-    assert result.result is MavResult.FAILED and "test refusal" in result.reason
+    assert result.result is MavResult.FAILED and "test refusal" in result.text
     assert f.core.status().mode is FlightMode.HOLD
     f.events += [(f.t, e) for e in f.core.pop_events()]
     assert any("land: cannot plan" in t for t in f.texts())

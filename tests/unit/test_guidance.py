@@ -16,7 +16,7 @@ from autopilot.guidance.planner import (
     line_limit,
 )
 from autopilot.model.frames import Vec3, quat_from_euler
-from autopilot.model.types import TrajectoryPoint, VehicleState
+from autopilot.model.types import SpeedKind, TrajectoryPoint, VehicleState
 
 LIMITS = GuidanceLimits(cruise_xy_m_s=2.0, max_xy_m_s=5.0, up_m_s=1.5, down_m_s=1.0, acc_hor_m_s2=2.0,
                         acc_up_m_s2=2.0, acc_down_m_s2=1.5, land_speed_m_s=0.5, land_alt2_m=2.0,
@@ -112,17 +112,17 @@ def test_leg_from_a_moving_vehicle_starts_at_its_velocity() -> None:
 
 def test_speed_override_and_its_clip() -> None:
     g = Guidance(LIMITS)
-    assert g.set_speed("horizontal", 4.0) == 4.0
+    assert g.set_speed(SpeedKind.HORIZONTAL, 4.0) == 4.0
     g.plan_leg(0.0, state((0.0, 0.0, -3.0)), [(40.0, 0.0, -3.0)])
     fast = samples(g, 0.0, plan_duration(g, 0.0))
     assert max(hspeed(p) for p in fast) == pytest.approx(4.0, rel=1e-3)
-    assert g.set_speed("horizontal", 50.0) == LIMITS.max_xy_m_s
+    assert g.set_speed(SpeedKind.HORIZONTAL, 50.0) == LIMITS.max_xy_m_s
     g.reset_speeds()
     assert g.cruise_speed_m_s == LIMITS.cruise_xy_m_s
     with pytest.raises(ValueError):
-        g.set_speed("sideways", 1.0)
+        g.set_speed("sideways", 1.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError):
-        g.set_speed("climb", -1.0)
+        g.set_speed(SpeedKind.CLIMB, -1.0)
 
 
 def test_climb_is_vertical_within_the_climb_speed() -> None:

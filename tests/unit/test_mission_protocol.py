@@ -26,7 +26,7 @@ LON_E7 = 85455940
 @dataclass
 class Verdict:
     accepted: bool
-    reason: str
+    text: str
 
 
 class FakeVehicle:

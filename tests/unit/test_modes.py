@@ -8,6 +8,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.flight.modes import (
+    CommandReason,
     CommandResult,
     FlightMode,
     MavLandedState,
@@ -100,6 +101,8 @@ def test_enums_match_mavlink_common() -> None:
 
 def test_command_result() -> None:
     assert CommandResult.ok().accepted
-    r = CommandResult.denied("in the air")
-    assert not r.accepted and r.result is MavResult.DENIED and r.reason == "in the air"
-    assert CommandResult.rejected("no GPS").result is MavResult.TEMPORARILY_REJECTED
+    r = CommandResult.denied(CommandReason.IN_AIR, "disarm denied: in the air")
+    assert not r.accepted and r.result is MavResult.DENIED and r.reason is CommandReason.IN_AIR
+    assert r.text == "disarm denied: in the air"
+    assert CommandResult.rejected(CommandReason.NO_GPS).result is MavResult.TEMPORARILY_REJECTED
+    assert CommandResult.ok(CommandReason.ALREADY_ARMED).text == "already armed"

@@ -7,8 +7,9 @@ from typing import Any, cast
 
 import pytest
 
+from autopilot.flight.commands import Arm, Command, CommandSource, SetMode, SetParam, Takeoff
 from autopilot.flight.core import AutopilotCore
-from autopilot.flight.modes import CommandResult, FlightMode
+from autopilot.flight.modes import CommandReason, CommandResult, FlightMode
 from autopilot.flight.param_table import make_param_store
 from autopilot.flight.script import ScriptedStart, ScriptError, apply, load_script, parse_script
 from autopilot.hil.records import FIELDS_RESET, HilSensor, HilStateQuaternion, SimFrame
@@ -46,27 +47,25 @@ class FakeCore:
         self.refuse_arms = refuse_arms
         self.params = make_param_store()
 
-    def arm(self) -> CommandResult:
-        self.calls.append(("arm",))
-        if self.refuse_arms > 0:
-            self.refuse_arms -= 1
-            return CommandResult.rejected("no GPS")
-        return CommandResult.ok()
-
-    def takeoff(self, alt: float | None) -> CommandResult:
-        self.calls.append(("takeoff", alt))
-        return CommandResult.ok()
-
-    def set_mode(self, mode: FlightMode) -> CommandResult:
-        self.calls.append(("mode", mode))
+    def apply(self, cmd: Command, t_s: float | None = None) -> CommandResult:
+        assert cmd.source is CommandSource.SCRIPT
+        if isinstance(cmd, Arm):
+            self.calls.append(("arm",))
+            if self.refuse_arms > 0:
+                self.refuse_arms -= 1
+                return CommandResult.rejected(CommandReason.NO_GPS, "no GPS")
+        elif isinstance(cmd, Takeoff):
+            self.calls.append(("takeoff", cmd.alt_rel_m))
+        elif isinstance(cmd, SetMode):
+            self.calls.append(("mode", cmd.mode))
+        elif isinstance(cmd, SetParam):
+            self.params.set(cmd.name, cmd.value)
+        else:
+            self.calls.append((type(cmd).__name__,))
         return CommandResult.ok()
 
     def set_mission(self, items: list[MissionItem]) -> None:
         self.calls.append(("mission", len(items)))
-
-    def disarm(self, force: bool = False) -> CommandResult:
-        self.calls.append(("disarm", force))
-        return CommandResult.ok()
 
 
 def frame(t_s: float, reset: bool = False) -> SimFrame:
@@ -160,7 +159,8 @@ def test_apply_every_action_on_a_real_core(airframe: object) -> None:
     results = [apply(core, c) for c in script.commands]
     # no frame yet: the core refuses what needs a state, says why, and never raises
     assert all(isinstance(r, CommandResult) for r in results)
-    assert not results[0].accepted and "no simulator data" in results[0].reason
+    assert not results[0].accepted and results[0].reason is CommandReason.NO_FRAME
+    assert "no simulator data" in results[0].text
     assert results[9].accepted  # a speed change needs no state
     assert core.params.get("NAV_ACC_RAD") == 2.0
     bad = parse_script("[[command]]\nat_s = 0\naction = 'param'\nname = 'NOPE'\nvalue = 1\n")
