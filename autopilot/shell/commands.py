@@ -24,7 +24,8 @@ Supported commands and their parameters:
 - 21 NAV_LAND (here), 20 NAV_RETURN_TO_LAUNCH.
 - 192 DO_REPOSITION: COMMAND_INT in a global frame (x, y degE7, z as for takeoff; z NaN keeps the
   altitude); COMMAND_LONG p5/p6 degrees, p7 AMSL. p1 > 0 also sets the speed (m/s).
-- 178 DO_CHANGE_SPEED: p2 speed m/s (-1 or NaN: no change).
+- 178 DO_CHANGE_SPEED: p1 speed type (0 air, 1 ground: horizontal; 2 climb; 3 descent), p2 speed m/s (-1 or
+  NaN: no change); the same decoder as the mission item (:func:`autopilot.model.types.speed_kind_from_mav`).
 - 224 DO_SET_MISSION_CURRENT: p1 seq -> ACCEPTED (MISSION_CURRENT broadcast) or DENIED (STATUSTEXT).
 - 193 DO_PAUSE_CONTINUE: p1 0 hold, 1 continue the mission.
 - 511 SET_MESSAGE_INTERVAL (p1 id, p2 µs; -1 off, 0 default; for the sender's link), 510
@@ -65,6 +66,7 @@ from autopilot.flight.modes import (
     MavSeverity,
     decode_do_set_mode,
 )
+from autopilot.model.types import speed_kind_from_mav
 from autopilot.model.units import DEG_PER_DEG_E7
 from autopilot.shell.telemetry import MSG_ID_PROTOCOL_VERSION, MessageFactory, Snapshot, StreamSchedule
 
@@ -218,7 +220,7 @@ class CommandHandler:
         if c == m2.MAV_CMD_DO_CHANGE_SPEED:
             if _nan(p[1]) or p[1] < 0:
                 return CommandResult.ok(CommandReason.SPEED_UNCHANGED, "no speed change")
-            return ChangeSpeed(p[1])
+            return ChangeSpeed(p[1], speed_kind_from_mav(p[0]))
         if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] == 0:
                 return Hold()
