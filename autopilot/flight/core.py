@@ -50,9 +50,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
-from autopilot.control.base import Controller
-from autopilot.control.mixer import Mixer
-from autopilot.control.wind_estimator import WindEstimator
 from autopilot.estimation.base import (
     Estimator,
     EstimatorError,
@@ -82,6 +79,7 @@ from autopilot.flight.commands import (
     StartMission,
     Takeoff,
 )
+from autopilot.flight.control_chain import ControlChain
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
@@ -115,7 +113,7 @@ from autopilot.model.frames import (
     ned_from_geodetic,
 )
 from autopilot.model.params import ParamSpec, ParamStore
-from autopilot.model.types import NO_SATURATION, ZERO3, SpeedKind, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleState
 from autopilot.model.vehicle import Airframe
 
 MODE_FLAG_CUSTOM_MODE_ENABLED = 1
@@ -237,8 +235,6 @@ _OBL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {0: Hold, 1: Land,
 _DLL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {1: Hold, 2: ReturnToLaunch, 3: Land}
 """NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
 _FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
-_NO_WRENCH = Wrench(0.0, ZERO3)
-"""No thrust, no torque (frozen: shared)."""
 _UNUSED_CONTROLS = (0.0,) * 12
 """HIL_ACTUATOR_CONTROLS.controls[4..15]."""
 
@@ -256,15 +252,12 @@ class AutopilotCore:
         self.airframe = airframe
         self.params = params
         self._controller_name = controller
-        self._controller: Controller = make_controller(controller, params, airframe)
-        self._set_adaptation: Callable[[bool], None] | None = getattr(self._controller, "set_adaptation_enabled", None)
-        self._mixer = Mixer(airframe, params)
+        self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
         self._estimator: Estimator = TruthEstimator()
         self._estimator_source = EstimatorSource.TRUTH
         self._guidance = Guidance(GuidanceLimits.from_params(params))
         self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
         self._battery = BatteryModel(params)
-        self._wind: WindEstimator | None = None
         self._wind_type = 0
         self._params_version = -1
         self._handlers: dict[type, Callable[[Any, float], CommandResult]] = {
@@ -300,8 +293,6 @@ class AutopilotCore:
         self._takeoff_height_m = TAKEOFF_MIN_HEIGHT_M
         self._takeoff_ground_down_m = 0.0
         self._takeoff_target_down_m: float | None = None
-        self._saturation = NO_SATURATION
-        self._applied = _NO_WRENCH
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
         self._last_gps_us: int | None = None
@@ -309,9 +300,7 @@ class AutopilotCore:
         self._gps_satellites = 0
         self._offboard_target: OffboardTarget | None = None
         self._planned_target_id: int | None = None
-        self._controller.reset()
-        if self._wind is not None:
-            self._wind.reset()
+        self._chain.reset()
         self._guidance.clear()
         self._guidance.reset_speeds()
         self._battery.reset()
@@ -341,8 +330,8 @@ class AutopilotCore:
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
-            self._wind = make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None
-            self._controller.set_disturbance_force_ned(ZERO3)
+            self._chain.set_wind_estimator(
+                make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None)
 
     # ---- events ---------------------------------------------------------------------------------
     def _emit(self, event: Event) -> None:
@@ -411,29 +400,19 @@ class AutopilotCore:
                 self._guidance.plan_hold(t, state)
                 sp = self._guidance.sample(t, dt_s)
             assert sp is not None
-            if self._wind is not None:
-                est = self._wind.update(state, self._applied, dt_s)
-                self._controller.set_disturbance_force_ned(est.force_ned_n if est.valid else ZERO3)
             # Adaptation learns the flight dynamics: on the ground the contact force, not the model, balances
             # the thrust, so alpha_hat would drift (the mass estimate grows while the motors spin up).
-            if self._set_adaptation is not None:
-                self._set_adaptation(not self._on_ground())
-            wrench = self._controller.update(state, sp, dt_s, self._saturation)
-            out = self._mixer.mix(wrench)
-            self._saturation = out.saturation
-            self._applied = out.achieved
+            out = self._chain.step(state, sp, dt_s, adapt=not self._on_ground())
             self._setpoint = sp
             commands = out.commands
             thrusts: tuple[float, ...] = out.thrusts_n
         elif self._armed:
-            out = self._mixer.mix(_NO_WRENCH)  # on the ground: motors at idle
-            self._saturation = NO_SATURATION
-            self._applied = out.achieved
+            out = self._chain.idle()  # on the ground: motors at idle
             self._setpoint = None
             commands = out.commands
             thrusts = out.thrusts_n
         else:
-            self._applied = _NO_WRENCH
+            self._chain.off()
             self._setpoint = None
             commands = (0.0, 0.0, 0.0, 0.0)
             thrusts = ()
@@ -496,10 +475,7 @@ class AutopilotCore:
             return
         self._flying = True
         self._has_flown = True
-        self._controller.reset()
-        if self._wind is not None:
-            self._wind.reset()
-        self._saturation = NO_SATURATION
+        self._chain.restart()
         self._touchdown_since_s = None
         if self._state is not None:
             self._takeoff_ground_down_m = self._state.pos_ned_m[2]
@@ -549,7 +525,7 @@ class AutopilotCore:
         sp = self._guidance.last_setpoint
         contact = (sp is not None and abs(vz) < self._land_vz_max
                    and sp.pos_ned_m[2] - state.pos_ned_m[2] > self._land_gap_m
-                   and self._applied.thrust_n < self._nominal_weight_n)
+                   and self._chain.applied.thrust_n < self._nominal_weight_n)
         if contact:
             if self._touchdown_since_s is None:
                 self._touchdown_since_s = t
@@ -564,7 +540,7 @@ class AutopilotCore:
         self._ground_since_s = t
         self._touchdown_since_s = None
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._text(MavSeverity.INFO, "Landed")
 
     def _auto_disarm(self, t: float) -> None:
@@ -581,7 +557,7 @@ class AutopilotCore:
         if self._landed is not MavLandedState.ON_GROUND:
             self._landed = MavLandedState.IN_AIR  # a forced disarm in the air: it falls
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._takeoff_target_down_m = None
         if self._sequencer.state is MissionState.ACTIVE:
             self._sequencer.pause()
@@ -696,7 +672,7 @@ class AutopilotCore:
         self._ground_since_s = t_s
         self._set_home_here()
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._text(MavSeverity.INFO, "Armed")
         if self._mode is FlightMode.MISSION:
             self._start_sequencer(None)
@@ -936,8 +912,7 @@ class AutopilotCore:
             controller = make_controller(cmd.name, self.params, self.airframe)
         except ValueError as exc:
             return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
-        self._controller = controller
-        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
+        self._chain.set_controller(controller)
         self._controller_name = cmd.name
         return CommandResult.ok()
 

@@ -6,15 +6,12 @@ no modes, no mission, no arming logic (always armed). Per frame it runs the same
 
   1. the state estimate from the frame (the sensor adapter, then
      :class:`autopilot.estimation.base.TruthEstimator`, NED around ``origin``);
-  2. optionally a wind estimator (:mod:`autopilot.control.wind_estimator`), fed the wrench the mixer achieved
-     over the period that just ended; with ``compensate`` its force is handed to the controller
-     (``set_disturbance_force_ned``) once the estimate is valid; ``extra_estimators`` run alongside,
-     passively (to compare estimators on one flight);
+  2. ``extra_estimators`` (wind estimators run alongside, passively, to compare estimators on one flight);
   3. the setpoint: ``trajectory.sample(t - start)`` (``start`` = the first frame's time unless given);
-  4. the controller (:func:`autopilot.control.make_controller` or an instance), with the mixer's saturation
-     report of the previous period;
-  5. the mixer (:class:`autopilot.control.mixer.Mixer`): motor commands 0..1 in ``controls[0..3]``, ``mode`` armed |
-  custom,
+  4. the control chain (:class:`autopilot.flight.control_chain.ControlChain`, the one the flight core runs):
+     optionally a wind estimator (with ``compensate`` its force is handed to the controller once valid), the
+     controller (:func:`autopilot.control.make_controller` or an instance) with the mixer's saturation of the
+     previous period, and the mixer: motor commands 0..1 in ``controls[0..3]``, ``mode`` armed | custom,
      ``flags`` lockstep.
 
 The control period ``dt_s`` is the time between consecutive frames (the nominal ``control_period_s`` on the
@@ -32,15 +29,14 @@ from dataclasses import dataclass
 from autopilot.control import Controller, WindEstimate, WindEstimator, make_controller, make_wind_estimator
 from autopilot.control.mixer import Mixer
 from autopilot.estimation.base import TruthEstimator
+from autopilot.flight.control_chain import ControlChain
 from autopilot.guidance.trajectory import Trajectory
 from autopilot.hil.records import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, SimFrame
 from autopilot.hil.sensor_adapter import sensor_frame_from_sim
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint
 from autopilot.model.params import ParamStore
 from autopilot.model.types import (
-    NO_SATURATION,
     MixerOutput,
-    Saturation,
     TrajectoryPoint,
     VehicleState,
     Wrench,
@@ -103,37 +99,44 @@ class TrajectoryFollower:
             raise FollowerError("compensate=True needs a wind_estimator")
         self.airframe = airframe
         self.params = params
-        self.controller: Controller = (make_controller(controller, params, airframe) if isinstance(controller, str)
-                                       else controller)
-        self.wind_estimator: WindEstimator | None = (
-            make_wind_estimator(wind_estimator, params, airframe) if isinstance(wind_estimator, str)
-            else wind_estimator)
-        self.compensate = compensate
+        ctrl = make_controller(controller, params, airframe) if isinstance(controller, str) else controller
+        wind = (make_wind_estimator(wind_estimator, params, airframe) if isinstance(wind_estimator, str)
+                else wind_estimator)
         self.extra_estimators: tuple[WindEstimator, ...] = tuple(
             make_wind_estimator(e, params, airframe) if isinstance(e, str) else e for e in extra_estimators)
         self.trajectory = trajectory
         self.origin = origin
-        self.mixer = Mixer(airframe, params)
+        self.chain = ControlChain(airframe, params, ctrl, wind, compensate)
         self._estimator = TruthEstimator()
         self._start_time_s = start_time_s
         self._control_period_s = control_period_s
         self._prev_time_usec: int | None = None
-        self._saturation: Saturation = NO_SATURATION
-        self._applied: Wrench = _ZERO_WRENCH
         self.last: FollowerStep | None = None
         # Looked up once, not per frame: a failed getattr(controller, "alpha_hat", None) costs an exception.
-        self._has_alpha = hasattr(self.controller, "alpha_hat")
+        self._has_alpha = hasattr(ctrl, "alpha_hat")
+
+    @property
+    def controller(self) -> Controller:
+        return self.chain.controller
+
+    @property
+    def wind_estimator(self) -> WindEstimator | None:
+        return self.chain.wind
+
+    @property
+    def compensate(self) -> bool:
+        return self.chain.compensate
+
+    @property
+    def mixer(self) -> Mixer:
+        return self.chain.mixer
 
     def reset(self) -> None:
         """Back to the state before the first frame (controller and estimator reset too)."""
-        self.controller.reset()
-        if self.wind_estimator is not None:
-            self.wind_estimator.reset()
+        self.chain.reset()
         for e in self.extra_estimators:
             e.reset()
         self._prev_time_usec = None
-        self._saturation = NO_SATURATION
-        self._applied = _ZERO_WRENCH
         self.last = None
 
     def current_setpoint(self) -> TrajectoryPoint | None:
@@ -153,23 +156,14 @@ class TrajectoryFollower:
         if self._start_time_s is None:
             self._start_time_s = state.time_s
 
-        wind: WindEstimate | None = None
-        compensating = False
-        if self.wind_estimator is not None:
-            wind = self.wind_estimator.update(state, self._applied, dt_s)
-            if self.compensate:
-                compensating = wind.valid
-                self.controller.set_disturbance_force_ned(wind.force_ned_n if wind.valid else (0.0, 0.0, 0.0))
-        extra = (tuple(e.update(state, self._applied, dt_s) for e in self.extra_estimators) if self.extra_estimators
-                 else ())
-
+        chain = self.chain
+        extra = (tuple(e.update(state, chain.applied, dt_s) for e in self.extra_estimators)
+                 if self.extra_estimators else ())
         setpoint = self.trajectory.sample(state.time_s - self._start_time_s)
-        wrench = self.controller.update(state, setpoint, dt_s, self._saturation)
-        out = self.mixer.mix(wrench)
-        self._saturation = out.saturation
-        self._applied = out.achieved
-        alpha = self.controller.alpha_hat if self._has_alpha else None  # type: ignore[attr-defined]
-        self.last = FollowerStep(time_s=state.time_s, state=state, setpoint=setpoint, wrench=wrench, mixer=out,
-                                 wind=wind, extra_wind=extra, compensating=compensating, alpha_hat=alpha)
+        out = chain.step(state, setpoint, dt_s)
+        alpha = chain.controller.alpha_hat if self._has_alpha else None  # type: ignore[attr-defined]
+        self.last = FollowerStep(time_s=state.time_s, state=state, setpoint=setpoint, wrench=chain.wrench, mixer=out,
+                                 wind=chain.wind_estimate, extra_wind=extra, compensating=chain.compensating,
+                                 alpha_hat=alpha)
         return HilActuatorControls(time_usec=t_usec, controls=out.commands + _UNUSED_CONTROLS,
                                    mode=MODE_FLAG_SAFETY_ARMED | MODE_FLAG_CUSTOM_MODE_ENABLED, flags=FLAG_LOCKSTEP)

@@ -394,7 +394,7 @@ def test_adaptive_controller_takes_off_and_learns_the_mass(airframe: Airframe,
     f.run_until(lambda s: s.mode is FlightMode.HOLD, 15.0)
     f.run(10.0)
     # THEN the mass estimate is the plant's and the vehicle holds its altitude
-    controller = f.core._controller
+    controller = f.core._chain.controller
     mass_hat = controller.alpha_hat[0]  # type: ignore[attr-defined]
     assert mass_hat == pytest.approx(airframe.mass_kg, rel=0.05)
     hold = f.statuses[-1000:]
