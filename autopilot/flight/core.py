@@ -80,6 +80,7 @@ from autopilot.flight.commands import (
     Takeoff,
 )
 from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
@@ -104,7 +105,6 @@ from autopilot.mission.sequencer import (
 )
 from autopilot.mission.sequencer import Land as LandTarget
 from autopilot.model.frames import (
-    GRAVITY_M_S2,
     GeoPoint,
     Quat,
     Vec3,
@@ -211,19 +211,9 @@ PARAMS: tuple[ParamSpec, ...] = (
 GPS_TIMEOUT_USEC = 1_000_000
 """GPS counts as valid while a HIL_GPS with fix_type >= 3 arrived within this much simulated time."""
 GPS_FIX_3D = 3
-TAKEOFF_DONE_FRACTION = 0.8
-"""Landed state TAKEOFF -> IN_AIR at this fraction of the climb's height above the ground it started from."""
-TAKEOFF_MIN_HEIGHT_M = 0.3
-"""... and at least this height (also the threshold when the climb target is unknown, e.g. OFFBOARD)."""
-ON_GROUND_SPEED_M_S = 0.5
-"""Disarmed and on the ground: IN_AIR once faster than this (it is being carried or thrown). Disarmed in the air,
-it is ON_GROUND again after moving slower than LNDMC_Z_VEL_MAX for LNDMC_TRIG_TIME (a falling vehicle never is)."""
 _WE_NAMES = {1: "drag", 2: "paper"}
 # Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
 _ON_GROUND = MavLandedState.ON_GROUND
-_LS_TAKEOFF = MavLandedState.TAKEOFF
-_IN_AIR = MavLandedState.IN_AIR
-_LANDING = MavLandedState.LANDING
 _MISSION_ACTIVE = MissionState.ACTIVE
 _MISSION_COMPLETE = MissionState.COMPLETE
 _MODE_MISSION = FlightMode.MISSION
@@ -252,6 +242,7 @@ class AutopilotCore:
         self.airframe = airframe
         self.params = params
         self._controller_name = controller
+        self._land = LandDetector(LandDetectorConfig.from_params(params))
         self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
         self._estimator: Estimator = TruthEstimator()
         self._estimator_source = EstimatorSource.TRUTH
@@ -287,11 +278,8 @@ class AutopilotCore:
         self._armed = False
         self._flying = False
         self._has_flown = False
-        self._landed = MavLandedState.ON_GROUND
+        self._land.reset()
         self._ground_since_s = 0.0
-        self._touchdown_since_s: float | None = None
-        self._takeoff_height_m = TAKEOFF_MIN_HEIGHT_M
-        self._takeoff_ground_down_m = 0.0
         self._takeoff_target_down_m: float | None = None
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
@@ -314,10 +302,7 @@ class AutopilotCore:
         self._sequencer.config = SequencerConfig.from_params(p)
         self._disarm_land_s = p.get("COM_DISARM_LAND")
         self._disarm_preflight_s = p.get("COM_DISARM_PRFLT")
-        self._land_vz_max = p.get("LNDMC_Z_VEL_MAX")
-        self._land_gap_m = p.get("LNDMC_SP_GAP")
-        self._land_trigger_s = p.get("LNDMC_TRIG_TIME")
-        self._nominal_weight_n = p.get("NOM_MASS") * GRAVITY_M_S2
+        self._land.configure(LandDetectorConfig.from_params(p))
         self._obl_act = int(round(p.get("COM_OBL_ACT")))
         self._dll_act = int(round(p.get("NAV_DLL_ACT")))
         source = estimator_source(p)
@@ -454,7 +439,7 @@ class AutopilotCore:
         return ref - self._state.pos_ned_m[2]
 
     def _on_ground(self) -> bool:
-        return self._landed is _ON_GROUND
+        return self._land.landed is _ON_GROUND
 
     def _arming_check(self) -> CommandReason:
         """Why arming would be refused now (NONE: it would pass)."""
@@ -476,69 +461,23 @@ class AutopilotCore:
         self._flying = True
         self._has_flown = True
         self._chain.restart()
-        self._touchdown_since_s = None
-        if self._state is not None:
-            self._takeoff_ground_down_m = self._state.pos_ned_m[2]
+        self._land.start_flying(None if self._state is None else self._state.pos_ned_m[2])
 
     def _note_climb_target(self, down_m: float | None) -> None:
         """The height the current takeoff climbs to (landed state TAKEOFF until most of it is done)."""
-        if self._landed in (MavLandedState.ON_GROUND, MavLandedState.TAKEOFF) and down_m is not None:
-            self._takeoff_height_m = max(TAKEOFF_MIN_HEIGHT_M,
-                                         TAKEOFF_DONE_FRACTION * (self._takeoff_ground_down_m - down_m))
+        self._land.note_climb_target(down_m)
 
     def _update_landed(self, t: float, state: VehicleState) -> None:
-        vz = state.vel_ned_m_s[2]
-        if not self._armed:
-            # disarmed: on the ground until it moves; back on the ground once it has been still for a while
-            vx, vy = state.vel_ned_m_s[0], state.vel_ned_m_s[1]
-            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if self._landed is MavLandedState.ON_GROUND:
-                if speed > ON_GROUND_SPEED_M_S:
-                    self._landed = MavLandedState.IN_AIR
-            elif speed < self._land_vz_max:
-                if self._touchdown_since_s is None:
-                    self._touchdown_since_s = t
-                if t - self._touchdown_since_s >= self._land_trigger_s:
-                    self._landed = MavLandedState.ON_GROUND
-                    self._touchdown_since_s = None
-            else:
-                self._touchdown_since_s = None
-            return
-        if not self._flying:
-            self._landed = MavLandedState.ON_GROUND
-            return
-        phase = self._guidance.phase(t)
-        height = self._takeoff_ground_down_m - state.pos_ned_m[2]
-        landed = self._landed
-        if landed is _ON_GROUND:
-            landed = _LS_TAKEOFF
-        if landed is _LS_TAKEOFF and height >= self._takeoff_height_m:
-            landed = _IN_AIR
-        if phase is _DESCEND:
-            if landed is _IN_AIR:
-                landed = _LANDING
-        elif landed is _LANDING:
-            landed = _IN_AIR  # the landing was interrupted (another mode)
-        self._landed = landed
-        # touchdown, in any mode (PX4's land detector): commanded below where the vehicle stays, thrust under
-        # the (nominal) weight, no vertical motion, for LNDMC_TRIG_TIME
-        sp = self._guidance.last_setpoint
-        contact = (sp is not None and abs(vz) < self._land_vz_max
-                   and sp.pos_ned_m[2] - state.pos_ned_m[2] > self._land_gap_m
-                   and self._chain.applied.thrust_n < self._nominal_weight_n)
-        if contact:
-            if self._touchdown_since_s is None:
-                self._touchdown_since_s = t
-            if t - self._touchdown_since_s >= self._land_trigger_s:
-                self._touchdown(t)
-        else:
-            self._touchdown_since_s = None
+        descending = self._flying and self._armed and self._guidance.phase(t) is _DESCEND
+        sp = self._guidance.last_setpoint if self._armed and self._flying else None
+        if self._land.update(t, state, self._armed, self._flying, descending,
+                             None if sp is None else sp.pos_ned_m[2], self._chain.applied.thrust_n):
+            self._touchdown(t)
 
     def _touchdown(self, t: float) -> None:
         self._flying = False
-        self._landed = MavLandedState.ON_GROUND
+        self._land.touched_down()
         self._ground_since_s = t
-        self._touchdown_since_s = None
         self._guidance.clear()
         self._chain.controller.reset()
         self._text(MavSeverity.INFO, "Landed")
@@ -553,9 +492,7 @@ class AutopilotCore:
     def _disarm(self, text: str) -> None:
         self._armed = False
         self._flying = False
-        self._touchdown_since_s = None
-        if self._landed is not MavLandedState.ON_GROUND:
-            self._landed = MavLandedState.IN_AIR  # a forced disarm in the air: it falls
+        self._land.disarmed()
         self._guidance.clear()
         self._chain.controller.reset()
         self._takeoff_target_down_m = None
@@ -1062,7 +999,7 @@ class AutopilotCore:
             time_usec=self._t_us or 0,
             mode=self._mode,
             armed=self._armed,
-            landed_state=self._landed,
+            landed_state=self._land.landed,
             pos_ned_m=pos,
             vel_ned_m_s=vel,
             q_ned_frd=q,
