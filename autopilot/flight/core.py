@@ -82,6 +82,7 @@ from autopilot.flight.commands import (
 from autopilot.flight.control_chain import ControlChain
 from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
+from autopilot.flight.preflight import Preflight
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.records import (
@@ -208,9 +209,6 @@ PARAMS: tuple[ParamSpec, ...] = (
               "Wind estimate fed to the controller as a disturbance force: 0 none, 1 drag observer, 2 paper (V)"),
 )
 
-GPS_TIMEOUT_USEC = 1_000_000
-"""GPS counts as valid while a HIL_GPS with fix_type >= 3 arrived within this much simulated time."""
-GPS_FIX_3D = 3
 _WE_NAMES = {1: "drag", 2: "paper"}
 # Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
 _ON_GROUND = MavLandedState.ON_GROUND
@@ -242,6 +240,7 @@ class AutopilotCore:
         self.airframe = airframe
         self.params = params
         self._controller_name = controller
+        self._pre = Preflight()
         self._land = LandDetector(LandDetectorConfig.from_params(params))
         self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
         self._estimator: Estimator = TruthEstimator()
@@ -268,9 +267,7 @@ class AutopilotCore:
     def _init_flight_state(self) -> None:
         self._t_us: int | None = None
         self._now_s = 0.0
-        self._origin: GeoPoint | None = None
-        self._home: GeoPoint | None = None
-        self._home_ned: Vec3 | None = None
+        self._pre.reset()
         self._state: VehicleState | None = None
         self._frame_truth: TruthState | None = None
         """The last frame's ground truth (its geodetic position is converted only when asked for)."""
@@ -283,9 +280,6 @@ class AutopilotCore:
         self._takeoff_target_down_m: float | None = None
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
-        self._last_gps_us: int | None = None
-        self._gps_fix_type = 0
-        self._gps_satellites = 0
         self._offboard_target: OffboardTarget | None = None
         self._planned_target_id: int | None = None
         self._chain.reset()
@@ -352,23 +346,16 @@ class AutopilotCore:
         self._t_us = t_us
         self._now_s = t = t_us * 1e-6
         sensors = sensor_frame_from_sim(frame, reset)
-        if self._origin is None:
-            self._origin = origin_of(sensors)
-        state = self._estimator.update(sensors, self._origin)
+        if self._pre.origin is None:
+            self._pre.origin = origin_of(sensors)
+        state = self._estimator.update(sensors, self._pre.origin)
         self._state = state
         self._frame_truth = sensors.truth
         if self.params.version != self._params_version:
             self._sync_params()
 
-        gps = sensors.gps
-        if gps is not None and gps.fix_type >= GPS_FIX_3D:
-            self._last_gps_us = t_us
-            self._gps_fix_type = gps.fix_type
-            self._gps_satellites = gps.satellites_visible
-        elif gps is not None:
-            self._gps_fix_type = gps.fix_type
-            self._gps_satellites = gps.satellites_visible
-        if self._home is None and self._gps_ok() and not self._armed:
+        self._pre.update(t_us, sensors.gps)
+        if self._pre.home is None and self._gps_ok() and not self._armed:
             self._set_home_here()
             self._text(MavSeverity.INFO, "Home position set")
 
@@ -417,8 +404,7 @@ class AutopilotCore:
 
     # ---- helpers --------------------------------------------------------------------------------
     def _gps_ok(self) -> bool:
-        return self._last_gps_us is not None and self._t_us is not None \
-            and self._t_us - self._last_gps_us <= GPS_TIMEOUT_USEC
+        return self._pre.gps_ok
 
     @property
     def _frame_geo(self) -> tuple[float, float, float]:
@@ -427,15 +413,12 @@ class AutopilotCore:
         return (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
 
     def _set_home_here(self) -> None:
-        lat, lon, alt = self._frame_geo
-        self._home = GeoPoint(lat, lon, alt)
-        assert self._origin is not None
-        self._home_ned = ned_from_geodetic(self._origin, lat, lon, alt)
+        self._pre.set_home(*self._frame_geo)
 
     def _alt_rel_m(self) -> float:
         if self._state is None:
             return 0.0
-        ref = self._home_ned[2] if self._home_ned is not None else 0.0
+        ref = self._pre.home_ned[2] if self._pre.home_ned is not None else 0.0
         return ref - self._state.pos_ned_m[2]
 
     def _on_ground(self) -> bool:
@@ -443,15 +426,7 @@ class AutopilotCore:
 
     def _arming_check(self) -> CommandReason:
         """Why arming would be refused now (NONE: it would pass)."""
-        if self._state is None:
-            return CommandReason.NO_FRAME
-        if not self._on_ground():
-            return CommandReason.NOT_LANDED
-        if not self._gps_ok():
-            return CommandReason.NO_GPS
-        if self._home is None:
-            return CommandReason.NO_HOME
-        return CommandReason.NONE
+        return self._pre.arming_check(self._state is not None, self._on_ground())
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
@@ -520,11 +495,11 @@ class AutopilotCore:
         seq = self._sequencer
         if seq.state is not _MISSION_ACTIVE:
             return
-        assert self._origin is not None and self._home is not None
+        assert self._pre.origin is not None and self._pre.home is not None
         planned, target = self._planned_target_id, seq.target
         flown = planned is not None and target is not None and target.target_id == planned \
             and self._guidance.finished(t)
-        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._origin, self._home, flown):
+        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._pre.origin, self._pre.home, flown):
             if isinstance(ev, MissionItemReached):
                 self._emit(ev)
                 self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
@@ -558,7 +533,7 @@ class AutopilotCore:
 
     def _fly_target_unchecked(self, t: float, state: VehicleState, target: NavTarget) -> None:
         g = self._guidance
-        assert self._home_ned is not None
+        assert self._pre.home_ned is not None
         if isinstance(target, FlyLeg):
             self._start_flying()
             g.plan_leg(t, state, [w.pos_ned_m for w in target.waypoints], [w.yaw_rad for w in target.waypoints])
@@ -568,10 +543,10 @@ class AutopilotCore:
             g.plan_climb(t, state, target.down_m, target.yaw_rad)
         elif isinstance(target, LandTarget):
             if self._flying:
-                g.plan_land(t, state, self._home_ned[2], target.pos_ned_m, target.yaw_rad)
+                g.plan_land(t, state, self._pre.home_ned[2], target.pos_ned_m, target.yaw_rad)
         elif isinstance(target, ReturnHome):
             if self._flying:
-                g.plan_rtl(t, state, self._home_ned, self._sequencer.config.acc_radius_m)
+                g.plan_rtl(t, state, self._pre.home_ned, self._sequencer.config.acc_radius_m)
         elif isinstance(target, HoldHere) and self._flying and g.final_point() is None:
             g.plan_hold(t, state)
         elif isinstance(target, HoldHere) and self._flying:
@@ -637,8 +612,8 @@ class AutopilotCore:
             return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
                                         f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
                                         f"{self.params.spec('MIS_TAKEOFF_ALT').max}]")
-        assert self._home_ned is not None and self._state is not None
-        down = self._home_ned[2] - alt
+        assert self._pre.home_ned is not None and self._state is not None
+        down = self._pre.home_ned[2] - alt
         if self._mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None \
                 and abs(self._takeoff_target_down_m - down) < 0.05:
             return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
@@ -660,9 +635,9 @@ class AutopilotCore:
             return CommandResult.ok(CommandReason.ALREADY_LANDED)
         if self._mode is FlightMode.LAND:
             return CommandResult.ok(CommandReason.ALREADY_LANDING)
-        assert self._state is not None and self._home_ned is not None
+        assert self._state is not None and self._pre.home_ned is not None
         self._set_mode(FlightMode.LAND)
-        state, ground = self._state, self._home_ned[2]
+        state, ground = self._state, self._pre.home_ned[2]
         result = self._plan("land", lambda: self._guidance.plan_land(t_s, state, ground))
         if result.accepted:
             self._text(MavSeverity.INFO, "Landing")
@@ -676,9 +651,9 @@ class AutopilotCore:
             return CommandResult.denied(CommandReason.ON_GROUND, "RTL denied: on the ground")
         if self._mode is FlightMode.RTL:
             return CommandResult.ok(CommandReason.ALREADY_RETURNING)
-        assert self._state is not None and self._home_ned is not None
+        assert self._state is not None and self._pre.home_ned is not None
         self._set_mode(FlightMode.RTL)
-        state, home, radius = self._state, self._home_ned, self._sequencer.config.acc_radius_m
+        state, home, radius = self._state, self._pre.home_ned, self._sequencer.config.acc_radius_m
         result = self._plan("RTL", lambda: self._guidance.plan_rtl(t_s, state, home, radius))
         if result.accepted:
             self._text(MavSeverity.INFO, "Returning to launch")
@@ -760,9 +735,9 @@ class AutopilotCore:
             return r
         if not self._armed or not self._flying:
             return CommandResult.denied(CommandReason.ON_GROUND, "reposition denied: on the ground (take off first)")
-        assert self._state is not None and self._origin is not None
+        assert self._state is not None and self._pre.origin is not None
         lat_deg, lon_deg, alt_amsl_m = cmd.lat_deg, cmd.lon_deg, cmd.alt_amsl_m
-        here_lat, here_lon, here_alt = geodetic_from_ned(self._origin, self._state.pos_ned_m)
+        here_lat, here_lon, here_alt = geodetic_from_ned(self._pre.origin, self._state.pos_ned_m)
         lat = here_lat if math.isnan(lat_deg) else lat_deg
         lon = here_lon if math.isnan(lon_deg) else lon_deg
         alt = here_alt if alt_amsl_m is None or math.isnan(alt_amsl_m) else alt_amsl_m
@@ -773,7 +748,7 @@ class AutopilotCore:
             return CommandResult.denied(bad, f"reposition denied: longitude {lon_deg!r}")
         if not math.isfinite(alt):
             return CommandResult.denied(bad, f"reposition denied: altitude {alt_amsl_m!r}")
-        target = ned_from_geodetic(self._origin, lat, lon, alt)
+        target = ned_from_geodetic(self._pre.origin, lat, lon, alt)
         self._set_mode(FlightMode.HOLD)
         self._takeoff_target_down_m = None
         state = self._state
@@ -970,7 +945,7 @@ class AutopilotCore:
     @property
     def origin(self) -> GeoPoint | None:
         """The EKF origin: the first frame's position (NED frame of ``pos_ned_m``)."""
-        return self._origin
+        return self._pre.origin
 
     @property
     def state(self) -> VehicleState | None:
@@ -1009,11 +984,11 @@ class AutopilotCore:
             alt_amsl_m=alt,
             alt_rel_m=self._alt_rel_m(),
             heading_rad=yaw % (2.0 * math.pi),
-            home=self._home,
-            home_ned_m=self._home_ned,
+            home=self._pre.home,
+            home_ned_m=self._pre.home_ned,
             gps_ok=self._gps_ok(),
-            gps_fix_type=self._gps_fix_type,
-            gps_satellites=self._gps_satellites,
+            gps_fix_type=self._pre.gps_fix_type,
+            gps_satellites=self._pre.gps_satellites,
             mission_seq=seq.current_seq,
             mission_total=seq.total,
             mission_state=seq.state,
