@@ -1,11 +1,19 @@
 """The flight core: the stages stepped once per simulator frame, and what composes them.
 
-- :mod:`.core`: the whole flight stack stepped once per frame (:class:`~.core.AutopilotCore`).
-- :mod:`.modes`: flight modes in the PX4 custom_mode layout, command results, MAVLink enums.
+- :mod:`.core`: :class:`~.core.AutopilotCore`, the composition stepping the stages in the order its docstring
+  gives (sensor adapter, estimator, pre-flight, land detector, modes and mission, guidance, control chain,
+  battery), and the one :meth:`~.core.AutopilotCore.apply` for commands.
+- :mod:`.commands`: the one command vocabulary (typed records, :class:`~.commands.CommandSource`).
+- :mod:`.preflight`: GPS freshness, origin, home and the arming checks.
+- :mod:`.land_detector`: MAV_LANDED_STATE and touchdown (LNDMC_*), config pushed on parameter change.
+- :mod:`.control_chain`: wind estimator, controller, mixer, saturation fed back; shared by the core and the
+  follower (no second copy).
+- :mod:`.modes`: flight modes in the PX4 custom_mode layout, command results and reasons, MAVLink enums.
 - :mod:`.battery`: the battery model and state of charge.
-- :mod:`.script`: timed commands in simulated time (repeatable flights).
+- :mod:`.script`: timed commands in simulated time (repeatable flights), decoded into command records.
 - :mod:`.follower`: a controller flying one trajectory (the paper's experiments).
 - :mod:`.param_table`: every parameter of the flight stack, in one fixed order.
 
-Pure. May import every other pure package of the autopilot; never ``autopilot.shell``.
+Pure. May import every other pure package of the autopilot (model, hil, estimation, control, guidance,
+mission); never ``autopilot.shell``.
 """

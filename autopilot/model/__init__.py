@@ -1,6 +1,7 @@
 """The vehicle's model of the world: conventions, records, the airframe and the parameter store.
 
-- :mod:`.frames`: NED/FRD, quaternions (w, x, y, z, body to world), geodetic conversions, unit factors.
+- :mod:`.frames`: NED/FRD, quaternions (w, x, y, z, body to world), geodetic conversions.
+- :mod:`.units`: the wire formats' unit factors (degE7, mm, cm/s, hPa), each defined once, named by direction.
 - :mod:`.types`: the typed records passed between stages (vehicle state, setpoints, wrenches).
 - :mod:`.vehicle`: the airframe description (``airframes/*.toml``: mass, inertia, geometry, motor order).
 - :mod:`.params`: parameter declarations (name, unit, default, range) and the store.

@@ -101,3 +101,35 @@ def test_packages_document_their_rules() -> None:
     for pkg in PACKAGES:
         doc = ast.get_docstring(ast.parse((ROOT / pkg / "__init__.py").read_text()))
         assert doc and "import" in doc, f"{pkg}/__init__.py must say what lives there and what it may import"
+
+
+# The layers of the flight stack (issue 8): each autopilot package may import only the packages listed (and
+# itself); ``model`` is the bottom, ``shell`` the top.
+AUTOPILOT_LAYERS: dict[str, frozenset[str]] = {
+    "model": frozenset(),
+    "hil": frozenset({"model"}),
+    "estimation": frozenset({"model", "hil"}),
+    "control": frozenset({"model", "hil", "estimation"}),
+    "guidance": frozenset({"model", "hil", "estimation", "control"}),
+    "mission": frozenset({"model", "hil", "estimation", "control", "guidance"}),
+    "flight": frozenset({"model", "hil", "estimation", "control", "guidance", "mission"}),
+}
+AUTOPILOT_PACKAGES = ("model", "hil", "estimation", "control", "guidance", "mission", "flight", "shell")
+
+
+@pytest.mark.parametrize("mod,path", [(m, p) for m, p in MODULES if m.split(".")[:2][-1] in AUTOPILOT_LAYERS
+                                      and m.startswith("autopilot.")],
+                         ids=[m for m, _ in MODULES if m.split(".")[:2][-1] in AUTOPILOT_LAYERS
+                              and m.startswith("autopilot.")])
+def test_autopilot_layers(mod: str, path: Path) -> None:
+    own = mod.split(".")[1]
+    allowed = AUTOPILOT_LAYERS[own] | {own}
+    bad = sorted(imp for imp in imports_of(path) if imp.startswith("autopilot.")
+                 and imp.split(".")[1] in AUTOPILOT_PACKAGES and imp.split(".")[1] not in allowed)
+    assert not bad, f"{mod} ({own}) may import only {sorted(allowed)}; imports {bad}"
+
+
+@pytest.mark.parametrize("pkg", AUTOPILOT_PACKAGES)
+def test_autopilot_packages_document_what_lives_there(pkg: str) -> None:
+    doc = ast.get_docstring(ast.parse((ROOT / "autopilot" / pkg / "__init__.py").read_text()))
+    assert doc and "import" in doc, f"autopilot/{pkg}/__init__.py must say what lives there and what it may import"

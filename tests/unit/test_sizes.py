@@ -1,0 +1,72 @@
+"""Size limits (STYLE.md, issue 8): no class over 300 lines, no function over 60, in ``autopilot/`` and ``sitl/``.
+
+Measured on the AST (first line of the ``def``/``class`` to its last, docstring and comments included). Every
+exception is listed here with why; a new one needs a reason in review.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+MAX_CLASS_LINES = 300
+MAX_FUNCTION_LINES = 60
+
+EXCEPTIONS: dict[str, str] = {
+    # permanent: the hand-unrolled RK4 stages of the rigid-body dynamics (code generated once, flat for speed)
+    "sitl/physics/dynamics.py::_build": "hand-unrolled RK4 stages",
+    "sitl/physics/dynamics.py::rk4_step": "hand-unrolled RK4 stages",
+    # temporary: split by issue 8's lockstep/size work (A2), removed by the lead after the merge
+    "autopilot/__main__.py::run": "A2",  # A2
+    "autopilot/control/feedback_linearization.py::inverse_dynamics_law": "A2",  # A2
+    "autopilot/control/geometric.py::update": "A2",  # A2
+    "autopilot/control/mixer.py::_desaturate": "A2",  # A2
+    "autopilot/guidance/trajectory/base.py::segment_max_norms": "A2",  # A2
+    "autopilot/guidance/trajectory/corners.py::_build": "A2",  # A2
+    "autopilot/model/vehicle.py::airframe_from_dict": "A2",  # A2
+    "autopilot/shell/loop.py::__init__": "A2",  # A2
+    "autopilot/shell/sim_link.py::on_readable": "A2",  # A2
+    "sitl/__main__.py::run_serve": "A2",  # A2
+    "sitl/experiments/paper.py::paper_metrics": "A2",  # A2
+    "sitl/physics/plant.py::step": "A2",  # A2
+    "sitl/physics/sensors.py::sample": "A2",  # A2
+    "sitl/runner.py::run": "A2",  # A2
+    "sitl/scenario.py::run_demo": "A2",  # A2
+    # temporary (A1, not finished by its deadline): the core's command handlers and mode machine still live in
+    # the class (arming, land detector, pre-flight, control chain and estimator are stages already); next: a
+    # commander and the mission bridge out of it, and the sequencer's item handling split
+    "autopilot/flight/core.py::AutopilotCore": "A1: commander and mission bridge still inside",
+    "autopilot/mission/sequencer.py::MissionSequencer": "A1: item handling still inside",
+}
+
+
+def _oversized() -> list[tuple[str, str, int]]:
+    found = []
+    for pkg in ("autopilot", "sitl"):
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            rel = path.relative_to(ROOT).as_posix()
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=rel)):
+                if isinstance(node, ast.ClassDef):
+                    limit, kind = MAX_CLASS_LINES, "class"
+                elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    limit, kind = MAX_FUNCTION_LINES, "function"
+                else:
+                    continue
+                assert node.end_lineno is not None
+                lines = node.end_lineno - node.lineno + 1
+                if lines > limit:
+                    found.append((f"{rel}::{node.name}", kind, lines))
+    return found
+
+
+def test_no_class_over_300_and_no_function_over_60_lines() -> None:
+    over = [f"{name}: {kind} of {lines} lines" for name, kind, lines in _oversized() if name not in EXCEPTIONS]
+    assert not over, "too long (split it, or list it in EXCEPTIONS with a reason):\n" + "\n".join(over)
+
+
+@pytest.mark.parametrize("name", sorted(EXCEPTIONS))
+def test_every_exception_is_still_needed(name: str) -> None:
+    assert name in {n for n, _, _ in _oversized()}, f"{name} is within the limits now: remove its exception"
