@@ -2,21 +2,27 @@
 
 :class:`AutopilotCore` is what the autopilot process (``autopilot.shell``) and the in-process runner
 (``sitl.runner``) drive. It is pure: no sockets, clocks or threads; its time is the last frame's
-``time_usec`` (integer microseconds, converted to seconds once per step). Ground-station commands are
-methods that apply at the last frame's simulated time and return a :class:`~autopilot.flight.modes.CommandResult`.
+``time_usec`` (integer microseconds, converted to seconds once per step). Every command is a record of
+:mod:`autopilot.flight.commands` applied by :meth:`AutopilotCore.apply` (at the last frame's simulated time)
+and answered with a :class:`~autopilot.flight.modes.CommandResult` (MAV_RESULT, enum reason, text); the
+methods ``arm()``, ``takeoff()``, ... build the record and call it.
 
-Per frame, :meth:`AutopilotCore.step` runs, in this order:
+The core composes stages; per frame, :meth:`AutopilotCore.step` runs, in this order:
   1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised
-     (disarmed, READY, controller reset), mission and parameters kept, a StatusText event;
-  2. the state estimate from the frame (the sensor adapter :func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`,
-     then the estimator chosen by EST_SOURCE, :mod:`autopilot.estimation.base`);
-  3. parameters re-read when ``ParamStore.version`` changed;
-  4. GPS freshness, home, arming checks, landed-state detection, auto-disarm;
-  5. mode logic and the mission sequencer (:mod:`autopilot.mission.sequencer`), which says what to fly;
+     (disarmed, READY, every stage reset), mission and parameters kept, a StatusText event;
+  2. the sensor adapter (:func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`: wire units -> SI), then the
+     estimator chosen by EST_SOURCE (:mod:`autopilot.estimation.base`), NED around the origin;
+  3. when ``ParamStore.version`` changed: typed configs pushed to the stages (guidance limits, sequencer, land
+     detector), enum parameters decoded (EST_SOURCE, WE_TYPE, link-loss actions);
+  4. pre-flight (:mod:`autopilot.flight.preflight`: GPS freshness, home), the land detector
+     (:mod:`autopilot.flight.land_detector`), auto-disarm;
+  5. the mode machine and the mission bridge (the sequencer, :mod:`autopilot.mission.sequencer`, says what to
+     fly; its DO items come back as command records through ``apply``);
   6. guidance (:mod:`autopilot.guidance.planner`), which turns that into a trajectory, sampled at the current time;
-  7. the selected controller (:func:`autopilot.control.make_controller`) and the mixer
-     (:class:`autopilot.control.mixer.Mixer`), whose saturation is fed back to the controller on the next step;
-  8. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
+  7. the control chain (:class:`autopilot.flight.control_chain.ControlChain`: wind estimator, controller, mixer,
+     saturation fed back), shared with the trajectory follower; idle motors armed on the ground, off disarmed;
+  8. the battery (:mod:`autopilot.flight.battery`), integrated over the thrusts;
+  9. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
      (all zero when disarmed), ``mode`` = 1 (custom mode enabled) | 128 when armed, ``flags`` = 1 (lockstep).
 
 Home and origin: the origin of the NED frame is the first frame's position (the sim starts at home, on the
@@ -87,6 +93,7 @@ from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.records import (
     FLAG_LOCKSTEP,
+    MODE_FLAG_CUSTOM_MODE_ENABLED,
     MODE_FLAG_SAFETY_ARMED,
     HilActuatorControls,
     SimFrame,
@@ -116,10 +123,6 @@ from autopilot.model.frames import (
 from autopilot.model.params import ParamSpec, ParamStore
 from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleState
 from autopilot.model.vehicle import Airframe
-
-MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: always set in ``HilActuatorControls.mode`` (and HEARTBEAT.base_mode)."""
-
 
 # ---- records the shell consumes ----------------------------------------------------------------
 

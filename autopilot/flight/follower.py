@@ -31,7 +31,13 @@ from autopilot.control.mixer import Mixer
 from autopilot.estimation.base import TruthEstimator
 from autopilot.flight.control_chain import ControlChain
 from autopilot.guidance.trajectory import Trajectory
-from autopilot.hil.records import FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, HilActuatorControls, SimFrame
+from autopilot.hil.records import (
+    FLAG_LOCKSTEP,
+    MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MODE_FLAG_SAFETY_ARMED,
+    HilActuatorControls,
+    SimFrame,
+)
 from autopilot.hil.sensor_adapter import sensor_frame_from_sim
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint
 from autopilot.model.params import ParamStore
@@ -44,8 +50,6 @@ from autopilot.model.types import (
 )
 from autopilot.model.vehicle import Airframe
 
-MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, set in ``HilActuatorControls.mode`` as the flight core does."""
 _UNUSED_CONTROLS = (0.0,) * 12
 _ZERO_WRENCH = Wrench(0.0, (0.0, 0.0, 0.0))
 

@@ -24,7 +24,9 @@ FIELDS_DIFF_PRESS = 0b10000000000
 FIELDS_RESET = 1 << 31
 """Set in the first frame after the simulator was reset (time starts again)."""
 
-# HIL_ACTUATOR_CONTROLS
+# HIL_ACTUATOR_CONTROLS (MAV_MODE_FLAG bits, common.xml)
+MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: always set in ``HilActuatorControls.mode`` by the flight stack."""
 MODE_FLAG_SAFETY_ARMED = 128
 """MAV_MODE_FLAG_SAFETY_ARMED in ``HilActuatorControls.mode``."""
 FLAG_LOCKSTEP = 1

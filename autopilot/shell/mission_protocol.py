@@ -58,6 +58,7 @@ from typing import Any, Final, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.flight.modes import MavSeverity
 from autopilot.mission.items import (
     MissionItem,
     MissionItemError,
@@ -88,9 +89,9 @@ BROADCAST: Final = _Broadcast()
 
 Outgoing = list[tuple[Hashable, mavlink2.MAVLink_message]]
 
-MAV_SEVERITY_ERROR: Final = 3
-MAV_SEVERITY_WARNING: Final = 4
-MAV_SEVERITY_INFO: Final = 6
+MAV_SEVERITY_ERROR: Final = int(MavSeverity.ERROR)
+MAV_SEVERITY_WARNING: Final = int(MavSeverity.WARNING)
+MAV_SEVERITY_INFO: Final = int(MavSeverity.INFO)
 STATUSTEXT_MAX_LEN: Final = 50
 
 DEFAULT_ITEM_TIMEOUT_S: Final = 0.25
