@@ -45,7 +45,7 @@ Item semantics (MAVLINK_REQUIREMENTS.md section 4; items already validated by
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -254,8 +254,7 @@ class MissionSequencer:
             if item.seq != i:
                 raise ValueError(f"items[{i}].seq = {item.seq}: mission items must be numbered 0..{len(items) - 1}")
         self._items = tuple(items)
-        self._fly_through = tuple(_is_fly_through(it) for it in self._items)
-        """Per item: a fly-through waypoint (items are immutable, so this is worked out once)."""
+        self._fly_through = tuple(_is_fly_through(it) for it in self._items)  # per item, worked out once
         self._ned_cache = {}
         self._reset_progress(0)
 
@@ -334,34 +333,26 @@ class MissionSequencer:
         pos: Vec3 | None = None
         if item.has_position and not item.position_is_here and self._ref is not None:
             origin, _ = self._ref
-            pos = ned_from_geodetic(origin, item.lat_deg, item.lon_deg, self._amsl(item))
+            pos = ned_from_geodetic(origin, item.lat_deg, item.lon_deg, _amsl(item, self._ref[1]))
         self._ned_cache[seq] = pos
         return pos
 
-    def _amsl(self, item: MissionItem) -> float:
-        assert self._ref is not None
-        return item.alt_m + self._ref[1].alt_m if item.alt_is_relative else item.alt_m
-
     def _item_down_m(self, item: MissionItem) -> float:
         assert self._ref is not None
-        return self._ref[0].alt_m - self._amsl(item)
+        return self._ref[0].alt_m - _amsl(item, self._ref[1])
 
     def _home_down_m(self) -> float:
         assert self._ref is not None
         origin, home = self._ref
         return origin.alt_m - home.alt_m
 
-    def _acc_radius(self, item: MissionItem) -> float:
-        if item.command == _WAYPOINT and math.isfinite(item.param2) and item.param2 > 0.0:
-            return item.param2
-        return self.config.acc_radius_m
-
     def _within(self, seq: int, pos: Vec3) -> bool:
         p = self.item_pos_ned(seq)
         if p is None:
             return False
         dn, de, dd = pos[0] - p[0], pos[1] - p[1], pos[2] - p[2]
-        return math.hypot(dn, de) <= self._acc_radius(self._items[seq]) and abs(dd) <= self.config.alt_radius_m
+        radius = _acc_radius(self._items[seq], self.config.acc_radius_m)
+        return math.hypot(dn, de) <= radius and abs(dd) <= self.config.alt_radius_m
 
     def _passed(self, seq: int, pos: Vec3) -> bool:
         """A fly-through waypoint inside a leg whose plane the vehicle has crossed, close enough."""
@@ -376,14 +367,8 @@ class MissionSequencer:
         nxt = self.item_pos_ned(wps[k + 1])
         if prev is None or nxt is None:
             return False
-        n = (nxt[0] - prev[0], nxt[1] - prev[1], nxt[2] - prev[2])
-        if n[0] * n[0] + n[1] * n[1] + n[2] * n[2] < 1e-12:
-            return False  # the path comes back to where it came from: no crossing direction
-        rel = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
-        dist = math.sqrt(rel[0] ** 2 + rel[1] ** 2 + rel[2] ** 2)
-        if dist > PASS_RADIUS_FACTOR * self._acc_radius(self._items[seq]):
-            return False
-        return n[0] * rel[0] + n[1] * rel[1] + n[2] * rel[2] >= 0.0
+        radius = _acc_radius(self._items[seq], self.config.acc_radius_m)
+        return _plane_crossed(prev, p, nxt, pos, PASS_RADIUS_FACTOR * radius)
 
     # ---- stepping ----------------------------------------------------------------------------------
     def update(self, t_s: float, pos_ned_m: Vec3, on_ground: bool, origin: GeoPoint, home: GeoPoint,
@@ -520,29 +505,61 @@ class MissionSequencer:
 
     def _leg_from(self, first: int, pos: Vec3) -> FlyLeg:
         """The leg starting at position item ``first``: fly-through waypoints up to the first stop."""
-        waypoints: list[LegWaypoint] = []
-        seqs: list[int] = []
-        for j in range(first, len(self._items)):
-            it = self._items[j]
-            if it.command == MavCmd.DO_CHANGE_SPEED:
-                seqs.append(j)
-                continue
-            if it.command not in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME, MavCmd.NAV_LAND):
-                break
-            if it.command == MavCmd.NAV_LAND and it.position_is_here:
-                break
-            p = self.item_pos_ned(j)
-            assert p is not None
-            waypoints.append(LegWaypoint(j, p, item_yaw_rad(it)))
-            seqs.append(j)
-            if not _is_fly_through(it):
-                break  # a stop: hold time, loiter, land position
-        while seqs and self._items[seqs[-1]].command == MavCmd.DO_CHANGE_SPEED:
-            seqs.pop()  # a trailing speed change belongs to the next leg
+        waypoints, seqs = _leg_items(self._items, first, self.item_pos_ned)
         self._leg_seqs = tuple(seqs)
         self._leg_wps = tuple(w.seq for w in waypoints)
         self._leg_start = pos
         return FlyLeg(self._new_id(), tuple(waypoints))
+
+
+def _amsl(item: MissionItem, home: GeoPoint) -> float:
+    """An item's altitude above mean sea level (relative frames: above ``home``)."""
+    return item.alt_m + home.alt_m if item.alt_is_relative else item.alt_m
+
+
+def _acc_radius(item: MissionItem, default_m: float) -> float:
+    """A waypoint's own acceptance radius (p2 > 0), else ``default_m`` (NAV_ACC_RAD)."""
+    if item.command == _WAYPOINT and math.isfinite(item.param2) and item.param2 > 0.0:
+        return item.param2
+    return default_m
+
+
+def _plane_crossed(prev: Vec3, p: Vec3, nxt: Vec3, pos: Vec3, max_dist_m: float) -> bool:
+    """``pos`` is within ``max_dist_m`` of waypoint ``p`` and past the plane through it normal to prev -> nxt."""
+    n = (nxt[0] - prev[0], nxt[1] - prev[1], nxt[2] - prev[2])
+    if n[0] * n[0] + n[1] * n[1] + n[2] * n[2] < 1e-12:
+        return False  # the path comes back to where it came from: no crossing direction
+    rel = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
+    dist = math.sqrt(rel[0] ** 2 + rel[1] ** 2 + rel[2] ** 2)
+    if dist > max_dist_m:
+        return False
+    return n[0] * rel[0] + n[1] * rel[1] + n[2] * rel[2] >= 0.0
+
+
+def _leg_items(items: Sequence[MissionItem], first: int, pos_ned: Callable[[int], Vec3 | None]
+               ) -> tuple[list[LegWaypoint], list[int]]:
+    """The waypoints of the leg starting at position item ``first`` (fly-through ones up to the first stop) and
+    the items it covers (speed changes inside it included, a trailing one left to the next leg)."""
+    waypoints: list[LegWaypoint] = []
+    seqs: list[int] = []
+    for j in range(first, len(items)):
+        it = items[j]
+        if it.command == MavCmd.DO_CHANGE_SPEED:
+            seqs.append(j)
+            continue
+        if it.command not in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME, MavCmd.NAV_LAND):
+            break
+        if it.command == MavCmd.NAV_LAND and it.position_is_here:
+            break
+        p = pos_ned(j)
+        assert p is not None
+        waypoints.append(LegWaypoint(j, p, item_yaw_rad(it)))
+        seqs.append(j)
+        if not _is_fly_through(it):
+            break  # a stop: hold time, loiter, land position
+    while seqs and items[seqs[-1]].command == MavCmd.DO_CHANGE_SPEED:
+        seqs.pop()  # a trailing speed change belongs to the next leg
+    return waypoints, seqs
 
 
 def _speed_change(item: MissionItem) -> SpeedChange | None:

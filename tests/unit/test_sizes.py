@@ -36,10 +36,9 @@ EXCEPTIONS: dict[str, str] = {
     "sitl/runner.py::run": "A2",  # A2
     "sitl/scenario.py::run_demo": "A2",  # A2
     # temporary (A1, not finished by its deadline): the core's command handlers and mode machine still live in
-    # the class (arming, land detector, pre-flight, control chain and estimator are stages already); next: a
-    # commander and the mission bridge out of it, and the sequencer's item handling split
+    # the class (land detector, pre-flight, control chain and estimator are stages already); next: a
+    # commander and the mission bridge out of it
     "autopilot/flight/core.py::AutopilotCore": "A1: commander and mission bridge still inside",
-    "autopilot/mission/sequencer.py::MissionSequencer": "A1: item handling still inside",
 }
 
 
