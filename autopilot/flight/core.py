@@ -884,11 +884,13 @@ class AutopilotCore:
         self._offboard_target = None
         if self._mode is not FlightMode.OFFBOARD:
             return
+        self._sync_params()  # a parameter set since the last frame counts already
         self._text(MavSeverity.WARNING, "Offboard setpoints lost")
         self._failsafe(_OBL_ACTIONS.get(self._obl_act, _FS_HOLD))
 
     def gcs_link_lost(self) -> None:
         """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
+        self._sync_params()  # a parameter set since the last frame counts already
         action = _DLL_ACTIONS.get(self._dll_act)
         if action is None or not (self._armed and self._flying):
             return
