@@ -2,20 +2,27 @@
 
 :class:`AutopilotCore` is what the autopilot process (``autopilot.shell``) and the in-process runner
 (``sitl.runner``) drive. It is pure: no sockets, clocks or threads; its time is the last frame's
-``time_usec`` (integer microseconds, converted to seconds once per step). Ground-station commands are
-methods that apply at the last frame's simulated time and return a :class:`~autopilot.flight.modes.CommandResult`.
+``time_usec`` (integer microseconds, converted to seconds once per step). Every command is a record of
+:mod:`autopilot.flight.commands` applied by :meth:`AutopilotCore.apply` (at the last frame's simulated time)
+and answered with a :class:`~autopilot.flight.modes.CommandResult` (MAV_RESULT, enum reason, text); the
+methods ``arm()``, ``takeoff()``, ... build the record and call it.
 
-Per frame, :meth:`AutopilotCore.step` runs, in this order:
+The core composes stages; per frame, :meth:`AutopilotCore.step` runs, in this order:
   1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised
-     (disarmed, READY, controller reset), mission and parameters kept, a StatusText event;
-  2. the state estimate from the frame (:func:`autopilot.estimation.truth.state_from_frame`; ground truth);
-  3. parameters re-read when ``ParamStore.version`` changed;
-  4. GPS freshness, home, arming checks, landed-state detection, auto-disarm;
-  5. mode logic and the mission sequencer (:mod:`autopilot.mission.sequencer`), which says what to fly;
+     (disarmed, READY, every stage reset), mission and parameters kept, a StatusText event;
+  2. the sensor adapter (:func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`: wire units -> SI), then the
+     estimator chosen by EST_SOURCE (:mod:`autopilot.estimation.base`), NED around the origin;
+  3. when ``ParamStore.version`` changed: typed configs pushed to the stages (guidance limits, sequencer, land
+     detector), enum parameters decoded (EST_SOURCE, WE_TYPE, link-loss actions);
+  4. pre-flight (:mod:`autopilot.flight.preflight`: GPS freshness, home), the land detector
+     (:mod:`autopilot.flight.land_detector`), auto-disarm;
+  5. the mode machine and the mission bridge (the sequencer, :mod:`autopilot.mission.sequencer`, says what to
+     fly; its DO items come back as command records through ``apply``);
   6. guidance (:mod:`autopilot.guidance.planner`), which turns that into a trajectory, sampled at the current time;
-  7. the selected controller (:func:`autopilot.control.make_controller`) and the mixer
-     (:class:`autopilot.control.mixer.Mixer`), whose saturation is fed back to the controller on the next step;
-  8. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
+  7. the control chain (:class:`autopilot.flight.control_chain.ControlChain`: wind estimator, controller, mixer,
+     saturation fed back), shared with the trajectory follower; idle motors armed on the ground, off disarmed;
+  8. the battery (:mod:`autopilot.flight.battery`), integrated over the thrusts;
+  9. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
      (all zero when disarmed), ``mode`` = 1 (custom mode enabled) | 128 when armed, ``flags`` = 1 (lockstep).
 
 Home and origin: the origin of the NED frame is the first frame's position (the sim starts at home, on the
@@ -46,39 +53,66 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
-from autopilot.control.base import Controller
-from autopilot.control.mixer import Mixer
-from autopilot.control.wind_estimator import WindEstimator
-from autopilot.estimation.truth import geodetic_of, origin_of, state_from_frame
+from autopilot.estimation.base import (
+    Estimator,
+    EstimatorError,
+    EstimatorSource,
+    TruthEstimator,
+    estimator_source,
+    make_estimator,
+    origin_of,
+)
 from autopilot.flight.battery import BatteryModel
-from autopilot.flight.modes import CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
+from autopilot.flight.commands import (
+    Arm,
+    ChangeSpeed,
+    Command,
+    CommandSource,
+    Disarm,
+    Hold,
+    Land,
+    OffboardTarget,
+    Reposition,
+    ReturnToLaunch,
+    SetController,
+    SetCurrentItem,
+    SetMode,
+    SetOffboardTarget,
+    SetParam,
+    StartMission,
+    Takeoff,
+)
+from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
+from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
+from autopilot.flight.preflight import Preflight
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.records import (
     FLAG_LOCKSTEP,
+    MODE_FLAG_CUSTOM_MODE_ENABLED,
     MODE_FLAG_SAFETY_ARMED,
     HilActuatorControls,
-    HilStateQuaternion,
     SimFrame,
 )
+from autopilot.hil.sensor_adapter import TruthState, sensor_frame_from_sim
 from autopilot.mission.items import MissionItem
 from autopilot.mission.sequencer import (
     Climb,
     FlyLeg,
     HoldHere,
-    Land,
     MissionItemReached,
     MissionSequencer,
     NavTarget,
     ReturnHome,
     SequencerConfig,
     SpeedChange,
-    SpeedKind,
 )
+from autopilot.mission.sequencer import Land as LandTarget
 from autopilot.model.frames import (
-    GRAVITY_M_S2,
     GeoPoint,
     Quat,
     Vec3,
@@ -87,30 +121,10 @@ from autopilot.model.frames import (
     ned_from_geodetic,
 )
 from autopilot.model.params import ParamSpec, ParamStore
-from autopilot.model.types import NO_SATURATION, ZERO3, TrajectoryPoint, VehicleState, Wrench
+from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleState
 from autopilot.model.vehicle import Airframe
 
-MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-"""MAV_MODE_FLAG_CUSTOM_MODE_ENABLED: always set in ``HilActuatorControls.mode`` (and HEARTBEAT.base_mode)."""
-
-
 # ---- records the shell consumes ----------------------------------------------------------------
-
-@dataclass(frozen=True, slots=True)
-class OffboardTarget:
-    """An OFFBOARD setpoint (SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, converted by the shell to NED).
-
-    ``pos_ned_m`` (m, NED around the EKF origin = the first frame's position) and/or ``vel_ned_m_s``
-    (m/s, NED); None = not commanded (a type_mask bit set). With both, the velocity is a feed-forward to
-    the position. ``yaw_rad`` None keeps the heading; ``yaw_rate_rad_s`` turns at that rate when no yaw
-    is given. Limits (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_*, MPC_ACC_*) are applied by guidance.
-    """
-
-    pos_ned_m: Vec3 | None = None
-    vel_ned_m_s: Vec3 | None = None
-    yaw_rad: float | None = None
-    yaw_rate_rad_s: float | None = None
-
 
 @dataclass(frozen=True, slots=True)
 class StatusText:
@@ -198,29 +212,20 @@ PARAMS: tuple[ParamSpec, ...] = (
               "Wind estimate fed to the controller as a disturbance force: 0 none, 1 drag observer, 2 paper (V)"),
 )
 
-GPS_TIMEOUT_USEC = 1_000_000
-"""GPS counts as valid while a HIL_GPS with fix_type >= 3 arrived within this much simulated time."""
-GPS_FIX_3D = 3
-TAKEOFF_DONE_FRACTION = 0.8
-"""Landed state TAKEOFF -> IN_AIR at this fraction of the climb's height above the ground it started from."""
-TAKEOFF_MIN_HEIGHT_M = 0.3
-"""... and at least this height (also the threshold when the climb target is unknown, e.g. OFFBOARD)."""
-ON_GROUND_SPEED_M_S = 0.5
-"""Disarmed and on the ground: IN_AIR once faster than this (it is being carried or thrown). Disarmed in the air,
-it is ON_GROUND again after moving slower than LNDMC_Z_VEL_MAX for LNDMC_TRIG_TIME (a falling vehicle never is)."""
 _WE_NAMES = {1: "drag", 2: "paper"}
 # Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
 _ON_GROUND = MavLandedState.ON_GROUND
-_LS_TAKEOFF = MavLandedState.TAKEOFF
-_IN_AIR = MavLandedState.IN_AIR
-_LANDING = MavLandedState.LANDING
 _MISSION_ACTIVE = MissionState.ACTIVE
 _MISSION_COMPLETE = MissionState.COMPLETE
 _MODE_MISSION = FlightMode.MISSION
 _MODE_TAKEOFF = FlightMode.TAKEOFF
 _DESCEND = Phase.DESCEND
-_NO_WRENCH = Wrench(0.0, ZERO3)
-"""No thrust, no torque (frozen: shared)."""
+_FS_HOLD: type[Hold | Land | ReturnToLaunch] = Hold
+_OBL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {0: Hold, 1: Land, 2: ReturnToLaunch}
+"""COM_OBL_ACT (PX4): 0 hold, 1 land, 2 RTL."""
+_DLL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {1: Hold, 2: ReturnToLaunch, 3: Land}
+"""NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
+_FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
 _UNUSED_CONTROLS = (0.0,) * 12
 """HIL_ACTUATOR_CONTROLS.controls[4..15]."""
 
@@ -238,15 +243,24 @@ class AutopilotCore:
         self.airframe = airframe
         self.params = params
         self._controller_name = controller
-        self._controller: Controller = make_controller(controller, params, airframe)
-        self._set_adaptation: Callable[[bool], None] | None = getattr(self._controller, "set_adaptation_enabled", None)
-        self._mixer = Mixer(airframe, params)
+        self._pre = Preflight()
+        self._land = LandDetector(LandDetectorConfig.from_params(params))
+        self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
+        self._estimator: Estimator = TruthEstimator()
+        self._estimator_source = EstimatorSource.TRUTH
         self._guidance = Guidance(GuidanceLimits.from_params(params))
         self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
         self._battery = BatteryModel(params)
-        self._wind: WindEstimator | None = None
         self._wind_type = 0
         self._params_version = -1
+        self._handlers: dict[type, Callable[[Any, float], CommandResult]] = {
+            Arm: self._do_arm, Disarm: self._do_disarm, Takeoff: self._do_takeoff, Land: self._do_land,
+            ReturnToLaunch: self._do_rtl, Hold: self._do_hold, SetMode: self._do_set_mode,
+            StartMission: self._do_start_mission, SetCurrentItem: self._do_set_current_item,
+            ChangeSpeed: self._do_change_speed, Reposition: self._do_reposition,
+            SetOffboardTarget: self._do_set_offboard_target, SetController: self._do_set_controller,
+            SetParam: self._do_set_param,
+        }
         self._events: list[Event] = []
         self._mode = FlightMode.READY
         self._init_flight_state()
@@ -256,34 +270,22 @@ class AutopilotCore:
     def _init_flight_state(self) -> None:
         self._t_us: int | None = None
         self._now_s = 0.0
-        self._origin: GeoPoint | None = None
-        self._home: GeoPoint | None = None
-        self._home_ned: Vec3 | None = None
+        self._pre.reset()
         self._state: VehicleState | None = None
-        self._frame_truth: HilStateQuaternion | None = None
+        self._frame_truth: TruthState | None = None
         """The last frame's ground truth (its geodetic position is converted only when asked for)."""
         self._last_reply: HilActuatorControls | None = None
         self._armed = False
         self._flying = False
         self._has_flown = False
-        self._landed = MavLandedState.ON_GROUND
+        self._land.reset()
         self._ground_since_s = 0.0
-        self._touchdown_since_s: float | None = None
-        self._takeoff_height_m = TAKEOFF_MIN_HEIGHT_M
-        self._takeoff_ground_down_m = 0.0
         self._takeoff_target_down_m: float | None = None
-        self._saturation = NO_SATURATION
-        self._applied = _NO_WRENCH
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
-        self._last_gps_us: int | None = None
-        self._gps_fix_type = 0
-        self._gps_satellites = 0
         self._offboard_target: OffboardTarget | None = None
         self._planned_target_id: int | None = None
-        self._controller.reset()
-        if self._wind is not None:
-            self._wind.reset()
+        self._chain.reset()
         self._guidance.clear()
         self._guidance.reset_speeds()
         self._battery.reset()
@@ -297,15 +299,21 @@ class AutopilotCore:
         self._sequencer.config = SequencerConfig.from_params(p)
         self._disarm_land_s = p.get("COM_DISARM_LAND")
         self._disarm_preflight_s = p.get("COM_DISARM_PRFLT")
-        self._land_vz_max = p.get("LNDMC_Z_VEL_MAX")
-        self._land_gap_m = p.get("LNDMC_SP_GAP")
-        self._land_trigger_s = p.get("LNDMC_TRIG_TIME")
-        self._nominal_weight_n = p.get("NOM_MASS") * GRAVITY_M_S2
+        self._land.configure(LandDetectorConfig.from_params(p))
+        self._obl_act = int(round(p.get("COM_OBL_ACT")))
+        self._dll_act = int(round(p.get("NAV_DLL_ACT")))
+        source = estimator_source(p)
+        if source is not self._estimator_source:
+            try:
+                self._estimator = make_estimator(source)
+                self._estimator_source = source
+            except EstimatorError as exc:
+                self._text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
-            self._wind = make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None
-            self._controller.set_disturbance_force_ned(ZERO3)
+            self._chain.set_wind_estimator(
+                make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None)
 
     # ---- events ---------------------------------------------------------------------------------
     def _emit(self, event: Event) -> None:
@@ -332,33 +340,25 @@ class AutopilotCore:
     def step(self, frame: SimFrame) -> HilActuatorControls:
         """Run the flight stack for one frame; returns the HIL_ACTUATOR_CONTROLS reply (see the module doc)."""
         t_us = frame.time_usec
-        if self._t_us is not None:
-            if t_us == self._t_us and self._last_reply is not None:
-                return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
-            if frame.is_reset:
-                self._reset("simulator reset")
-            elif t_us < self._t_us:
-                self._reset("simulator time went backwards")
+        if t_us == self._t_us and self._last_reply is not None:
+            return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
+        reset = self._t_us is not None and (frame.is_reset or t_us < self._t_us)
+        if reset:
+            self._reset("simulator reset" if frame.is_reset else "simulator time went backwards")
         dt_s = 0.0 if self._t_us is None else (t_us - self._t_us) * 1e-6
         self._t_us = t_us
         self._now_s = t = t_us * 1e-6
-        if self._origin is None:
-            self._origin = origin_of(frame)
-        state = state_from_frame(frame, self._origin)
+        sensors = sensor_frame_from_sim(frame, reset)
+        if self._pre.origin is None:
+            self._pre.origin = origin_of(sensors)
+        state = self._estimator.update(sensors, self._pre.origin)
         self._state = state
-        self._frame_truth = frame.state
+        self._frame_truth = sensors.truth
         if self.params.version != self._params_version:
             self._sync_params()
 
-        gps = frame.gps
-        if gps is not None and gps.fix_type >= GPS_FIX_3D:
-            self._last_gps_us = t_us
-            self._gps_fix_type = gps.fix_type
-            self._gps_satellites = gps.satellites_visible
-        elif gps is not None:
-            self._gps_fix_type = gps.fix_type
-            self._gps_satellites = gps.satellites_visible
-        if self._home is None and self._gps_ok() and not self._armed:
+        self._pre.update(t_us, sensors.gps)
+        if self._pre.home is None and self._gps_ok() and not self._armed:
             self._set_home_here()
             self._text(MavSeverity.INFO, "Home position set")
 
@@ -375,29 +375,19 @@ class AutopilotCore:
                 self._guidance.plan_hold(t, state)
                 sp = self._guidance.sample(t, dt_s)
             assert sp is not None
-            if self._wind is not None:
-                est = self._wind.update(state, self._applied, dt_s)
-                self._controller.set_disturbance_force_ned(est.force_ned_n if est.valid else ZERO3)
             # Adaptation learns the flight dynamics: on the ground the contact force, not the model, balances
             # the thrust, so alpha_hat would drift (the mass estimate grows while the motors spin up).
-            if self._set_adaptation is not None:
-                self._set_adaptation(not self._on_ground())
-            wrench = self._controller.update(state, sp, dt_s, self._saturation)
-            out = self._mixer.mix(wrench)
-            self._saturation = out.saturation
-            self._applied = out.achieved
+            out = self._chain.step(state, sp, dt_s, adapt=not self._on_ground())
             self._setpoint = sp
             commands = out.commands
             thrusts: tuple[float, ...] = out.thrusts_n
         elif self._armed:
-            out = self._mixer.mix(_NO_WRENCH)  # on the ground: motors at idle
-            self._saturation = NO_SATURATION
-            self._applied = out.achieved
+            out = self._chain.idle()  # on the ground: motors at idle
             self._setpoint = None
             commands = out.commands
             thrusts = out.thrusts_n
         else:
-            self._applied = _NO_WRENCH
+            self._chain.off()
             self._setpoint = None
             commands = (0.0, 0.0, 0.0, 0.0)
             thrusts = ()
@@ -417,40 +407,29 @@ class AutopilotCore:
 
     # ---- helpers --------------------------------------------------------------------------------
     def _gps_ok(self) -> bool:
-        return self._last_gps_us is not None and self._t_us is not None \
-            and self._t_us - self._last_gps_us <= GPS_TIMEOUT_USEC
+        return self._pre.gps_ok
 
     @property
     def _frame_geo(self) -> tuple[float, float, float]:
         """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
         truth = self._frame_truth
-        return (0.0, 0.0, 0.0) if truth is None else geodetic_of(truth)
+        return (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
 
     def _set_home_here(self) -> None:
-        lat, lon, alt = self._frame_geo
-        self._home = GeoPoint(lat, lon, alt)
-        assert self._origin is not None
-        self._home_ned = ned_from_geodetic(self._origin, lat, lon, alt)
+        self._pre.set_home(*self._frame_geo)
 
     def _alt_rel_m(self) -> float:
         if self._state is None:
             return 0.0
-        ref = self._home_ned[2] if self._home_ned is not None else 0.0
+        ref = self._pre.home_ned[2] if self._pre.home_ned is not None else 0.0
         return ref - self._state.pos_ned_m[2]
 
     def _on_ground(self) -> bool:
-        return self._landed is _ON_GROUND
+        return self._land.landed is _ON_GROUND
 
-    def _arming_check(self) -> tuple[bool, str]:
-        if self._state is None:
-            return False, "no simulator data yet"
-        if not self._on_ground():
-            return False, "not landed"
-        if not self._gps_ok():
-            return False, "no 3D GPS fix"
-        if self._home is None:
-            return False, "no home position"
-        return True, ""
+    def _arming_check(self) -> CommandReason:
+        """Why arming would be refused now (NONE: it would pass)."""
+        return self._pre.arming_check(self._state is not None, self._on_ground())
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
@@ -459,75 +438,26 @@ class AutopilotCore:
             return
         self._flying = True
         self._has_flown = True
-        self._controller.reset()
-        if self._wind is not None:
-            self._wind.reset()
-        self._saturation = NO_SATURATION
-        self._touchdown_since_s = None
-        if self._state is not None:
-            self._takeoff_ground_down_m = self._state.pos_ned_m[2]
+        self._chain.restart()
+        self._land.start_flying(None if self._state is None else self._state.pos_ned_m[2])
 
     def _note_climb_target(self, down_m: float | None) -> None:
         """The height the current takeoff climbs to (landed state TAKEOFF until most of it is done)."""
-        if self._landed in (MavLandedState.ON_GROUND, MavLandedState.TAKEOFF) and down_m is not None:
-            self._takeoff_height_m = max(TAKEOFF_MIN_HEIGHT_M,
-                                         TAKEOFF_DONE_FRACTION * (self._takeoff_ground_down_m - down_m))
+        self._land.note_climb_target(down_m)
 
     def _update_landed(self, t: float, state: VehicleState) -> None:
-        vz = state.vel_ned_m_s[2]
-        if not self._armed:
-            # disarmed: on the ground until it moves; back on the ground once it has been still for a while
-            vx, vy = state.vel_ned_m_s[0], state.vel_ned_m_s[1]
-            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if self._landed is MavLandedState.ON_GROUND:
-                if speed > ON_GROUND_SPEED_M_S:
-                    self._landed = MavLandedState.IN_AIR
-            elif speed < self._land_vz_max:
-                if self._touchdown_since_s is None:
-                    self._touchdown_since_s = t
-                if t - self._touchdown_since_s >= self._land_trigger_s:
-                    self._landed = MavLandedState.ON_GROUND
-                    self._touchdown_since_s = None
-            else:
-                self._touchdown_since_s = None
-            return
-        if not self._flying:
-            self._landed = MavLandedState.ON_GROUND
-            return
-        phase = self._guidance.phase(t)
-        height = self._takeoff_ground_down_m - state.pos_ned_m[2]
-        landed = self._landed
-        if landed is _ON_GROUND:
-            landed = _LS_TAKEOFF
-        if landed is _LS_TAKEOFF and height >= self._takeoff_height_m:
-            landed = _IN_AIR
-        if phase is _DESCEND:
-            if landed is _IN_AIR:
-                landed = _LANDING
-        elif landed is _LANDING:
-            landed = _IN_AIR  # the landing was interrupted (another mode)
-        self._landed = landed
-        # touchdown, in any mode (PX4's land detector): commanded below where the vehicle stays, thrust under
-        # the (nominal) weight, no vertical motion, for LNDMC_TRIG_TIME
-        sp = self._guidance.last_setpoint
-        contact = (sp is not None and abs(vz) < self._land_vz_max
-                   and sp.pos_ned_m[2] - state.pos_ned_m[2] > self._land_gap_m
-                   and self._applied.thrust_n < self._nominal_weight_n)
-        if contact:
-            if self._touchdown_since_s is None:
-                self._touchdown_since_s = t
-            if t - self._touchdown_since_s >= self._land_trigger_s:
-                self._touchdown(t)
-        else:
-            self._touchdown_since_s = None
+        descending = self._flying and self._armed and self._guidance.phase(t) is _DESCEND
+        sp = self._guidance.last_setpoint if self._armed and self._flying else None
+        if self._land.update(t, state, self._armed, self._flying, descending,
+                             None if sp is None else sp.pos_ned_m[2], self._chain.applied.thrust_n):
+            self._touchdown(t)
 
     def _touchdown(self, t: float) -> None:
         self._flying = False
-        self._landed = MavLandedState.ON_GROUND
+        self._land.touched_down()
         self._ground_since_s = t
-        self._touchdown_since_s = None
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._text(MavSeverity.INFO, "Landed")
 
     def _auto_disarm(self, t: float) -> None:
@@ -540,11 +470,9 @@ class AutopilotCore:
     def _disarm(self, text: str) -> None:
         self._armed = False
         self._flying = False
-        self._touchdown_since_s = None
-        if self._landed is not MavLandedState.ON_GROUND:
-            self._landed = MavLandedState.IN_AIR  # a forced disarm in the air: it falls
+        self._land.disarmed()
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._takeoff_target_down_m = None
         if self._sequencer.state is MissionState.ACTIVE:
             self._sequencer.pause()
@@ -570,16 +498,16 @@ class AutopilotCore:
         seq = self._sequencer
         if seq.state is not _MISSION_ACTIVE:
             return
-        assert self._origin is not None and self._home is not None
+        assert self._pre.origin is not None and self._pre.home is not None
         planned, target = self._planned_target_id, seq.target
         flown = planned is not None and target is not None and target.target_id == planned \
             and self._guidance.finished(t)
-        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._origin, self._home, flown):
+        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._pre.origin, self._pre.home, flown):
             if isinstance(ev, MissionItemReached):
                 self._emit(ev)
                 self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
             elif isinstance(ev, SpeedChange):
-                self._apply_speed_change(ev)
+                self._apply_speed_change(ev, t)
         if seq.state is _MISSION_COMPLETE:
             self._text(MavSeverity.INFO, "Mission complete")
         target = seq.target
@@ -587,10 +515,9 @@ class AutopilotCore:
             self._planned_target_id = target.target_id
             self._fly_target(t, state, target)
 
-    def _apply_speed_change(self, ev: SpeedChange) -> None:
-        kind = {SpeedKind.HORIZONTAL: "horizontal", SpeedKind.CLIMB: "climb", SpeedKind.DESCENT: "descent"}[ev.kind]
-        now = self._guidance.set_speed(kind, ev.speed_m_s)
-        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {kind} speed {now:.2f} m/s")
+    def _apply_speed_change(self, ev: SpeedChange, t: float) -> None:
+        result = self.apply(ChangeSpeed(ev.speed_m_s, ev.kind, CommandSource.MISSION), t)
+        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {result.text}")
 
     def _plan(self, what: str, plan: Callable[[], None]) -> CommandResult:
         """Run a guidance plan; a generator refusing its input (TrajectoryError) is reported, and the vehicle holds."""
@@ -601,7 +528,7 @@ class AutopilotCore:
             if self._state is not None and self._flying:
                 self._guidance.plan_hold(self._now_s, self._state)
                 self._set_mode(FlightMode.HOLD)
-            return CommandResult.failed(f"{what}: cannot plan: {exc}")
+            return CommandResult.failed(CommandReason.PLAN_FAILED, f"{what}: cannot plan: {exc}")
         return CommandResult.ok()
 
     def _fly_target(self, t: float, state: VehicleState, target: NavTarget) -> None:
@@ -609,7 +536,7 @@ class AutopilotCore:
 
     def _fly_target_unchecked(self, t: float, state: VehicleState, target: NavTarget) -> None:
         g = self._guidance
-        assert self._home_ned is not None
+        assert self._pre.home_ned is not None
         if isinstance(target, FlyLeg):
             self._start_flying()
             g.plan_leg(t, state, [w.pos_ned_m for w in target.waypoints], [w.yaw_rad for w in target.waypoints])
@@ -617,12 +544,12 @@ class AutopilotCore:
             self._start_flying()
             self._note_climb_target(target.down_m)
             g.plan_climb(t, state, target.down_m, target.yaw_rad)
-        elif isinstance(target, Land):
+        elif isinstance(target, LandTarget):
             if self._flying:
-                g.plan_land(t, state, self._home_ned[2], target.pos_ned_m, target.yaw_rad)
+                g.plan_land(t, state, self._pre.home_ned[2], target.pos_ned_m, target.yaw_rad)
         elif isinstance(target, ReturnHome):
             if self._flying:
-                g.plan_rtl(t, state, self._home_ned, self._sequencer.config.acc_radius_m)
+                g.plan_rtl(t, state, self._pre.home_ned, self._sequencer.config.acc_radius_m)
         elif isinstance(target, HoldHere) and self._flying and g.final_point() is None:
             g.plan_hold(t, state)
         elif isinstance(target, HoldHere) and self._flying:
@@ -631,29 +558,36 @@ class AutopilotCore:
                 g.plan_hold(t, state)
 
     # ---- commands (applied at the last frame's simulated time) ----------------------------------
+    def apply(self, command: Command, t_s: float | None = None) -> CommandResult:
+        """Apply one command record (:mod:`autopilot.flight.commands`) at simulated time ``t_s`` (None: the last
+        frame's time, which is what every caller passes). The one entry for every command source."""
+        handler = self._handlers.get(type(command))
+        if handler is None:
+            return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, f"command {command!r} not supported")
+        return handler(command, self._now_s if t_s is None else t_s)
+
     def _no_frame(self) -> CommandResult | None:
         if self._state is None:
-            return CommandResult.rejected("no simulator data yet")
+            return CommandResult.rejected(CommandReason.NO_FRAME, "no simulator data yet")
         return None
 
-    def arm(self) -> CommandResult:
-        """Arm on the ground when the checks pass (landed, 3D GPS within 1 s, home). Home is set here (PX4)."""
+    def _do_arm(self, cmd: Arm, t_s: float) -> CommandResult:
         if self._armed:
-            return CommandResult.ok("already armed")
+            return CommandResult.ok(CommandReason.ALREADY_ARMED)
         if (r := self._no_frame()) is not None:
             return r
-        ok, reason = self._arming_check()
-        if not ok:
-            if reason == "not landed":
-                return CommandResult.denied("arming denied: not landed")
-            return CommandResult.rejected(f"arming refused: {reason}")
+        reason = self._arming_check()
+        if reason is CommandReason.NOT_LANDED:
+            return CommandResult.denied(reason, "arming denied: not landed")
+        if reason is not CommandReason.NONE:
+            return CommandResult.rejected(reason, f"arming refused: {reason.value}")
         self._armed = True
         self._flying = False
         self._has_flown = False
-        self._ground_since_s = self._now_s
+        self._ground_since_s = t_s
         self._set_home_here()
         self._guidance.clear()
-        self._controller.reset()
+        self._chain.controller.reset()
         self._text(MavSeverity.INFO, "Armed")
         if self._mode is FlightMode.MISSION:
             self._start_sequencer(None)
@@ -661,112 +595,111 @@ class AutopilotCore:
             self._set_mode(FlightMode.READY)
         return CommandResult.ok()
 
-    def disarm(self, force: bool = False) -> CommandResult:
-        """Disarm on the ground; in the air only with ``force`` (MAVSDK kill: the motors stop)."""
+    def _do_disarm(self, cmd: Disarm, t_s: float) -> CommandResult:
         if not self._armed:
-            return CommandResult.ok("already disarmed")
-        if self._flying and not self._on_ground() and not force:
-            return CommandResult.denied("disarm denied: in the air (use force)")
-        self._disarm("Disarmed" if not force else "Disarmed by force")
+            return CommandResult.ok(CommandReason.ALREADY_DISARMED)
+        if self._flying and not self._on_ground() and not cmd.force:
+            return CommandResult.denied(CommandReason.IN_AIR, "disarm denied: in the air (use force)")
+        self._disarm("Disarmed" if not cmd.force else "Disarmed by force")
         return CommandResult.ok()
 
-    def takeoff(self, alt_rel_m: float | None = None) -> CommandResult:
-        """Climb vertically here to ``alt_rel_m`` above home (None/NaN: MIS_TAKEOFF_ALT), then HOLD.
-
-        An absolute target, so a repeated command does not stack; in the air it changes the altitude here.
-        """
+    def _do_takeoff(self, cmd: Takeoff, t_s: float) -> CommandResult:
+        """An absolute target, so a repeated command does not stack; in the air it changes the altitude here."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("takeoff denied: not armed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "takeoff denied: not armed")
+        alt_rel_m = cmd.alt_rel_m
         alt = self.params.get("MIS_TAKEOFF_ALT") if alt_rel_m is None or math.isnan(alt_rel_m) else alt_rel_m
         if not (math.isfinite(alt) and 0.0 < alt <= self.params.spec("MIS_TAKEOFF_ALT").max):
-            return CommandResult.denied(f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                        f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
                                         f"{self.params.spec('MIS_TAKEOFF_ALT').max}]")
-        assert self._home_ned is not None and self._state is not None
-        down = self._home_ned[2] - alt
+        assert self._pre.home_ned is not None and self._state is not None
+        down = self._pre.home_ned[2] - alt
         if self._mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None \
                 and abs(self._takeoff_target_down_m - down) < 0.05:
-            return CommandResult.ok("already taking off")
+            return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
         self._set_mode(FlightMode.TAKEOFF)
         self._start_flying()
         self._note_climb_target(down)
         self._takeoff_target_down_m = down
         state = self._state
-        result = self._plan("takeoff", lambda: self._guidance.plan_climb(self._now_s, state, down))
+        result = self._plan("takeoff", lambda: self._guidance.plan_climb(t_s, state, down))
         if result.accepted:
             self._text(MavSeverity.INFO, f"Taking off to {alt:.1f} m")
         return result
 
-    def land(self) -> CommandResult:
+    def _do_land(self, cmd: Land, t_s: float) -> CommandResult:
         """Descend and land here (brakes first); on the ground: accepted, nothing to do."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.ok("already landed")
+            return CommandResult.ok(CommandReason.ALREADY_LANDED)
         if self._mode is FlightMode.LAND:
-            return CommandResult.ok("already landing")
-        assert self._state is not None and self._home_ned is not None
+            return CommandResult.ok(CommandReason.ALREADY_LANDING)
+        assert self._state is not None and self._pre.home_ned is not None
         self._set_mode(FlightMode.LAND)
-        state, ground = self._state, self._home_ned[2]
-        result = self._plan("land", lambda: self._guidance.plan_land(self._now_s, state, ground))
+        state, ground = self._state, self._pre.home_ned[2]
+        result = self._plan("land", lambda: self._guidance.plan_land(t_s, state, ground))
         if result.accepted:
             self._text(MavSeverity.INFO, "Landing")
         return result
 
-    def return_to_launch(self) -> CommandResult:
+    def _do_rtl(self, cmd: ReturnToLaunch, t_s: float) -> CommandResult:
         """Climb to RTL_RETURN_ALT (if lower), fly home, land. DENIED on the ground."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.denied("RTL denied: on the ground")
+            return CommandResult.denied(CommandReason.ON_GROUND, "RTL denied: on the ground")
         if self._mode is FlightMode.RTL:
-            return CommandResult.ok("already returning")
-        assert self._state is not None and self._home_ned is not None
+            return CommandResult.ok(CommandReason.ALREADY_RETURNING)
+        assert self._state is not None and self._pre.home_ned is not None
         self._set_mode(FlightMode.RTL)
-        state, home, radius = self._state, self._home_ned, self._sequencer.config.acc_radius_m
-        result = self._plan("RTL", lambda: self._guidance.plan_rtl(self._now_s, state, home, radius))
+        state, home, radius = self._state, self._pre.home_ned, self._sequencer.config.acc_radius_m
+        result = self._plan("RTL", lambda: self._guidance.plan_rtl(t_s, state, home, radius))
         if result.accepted:
             self._text(MavSeverity.INFO, "Returning to launch")
         return result
 
-    def hold(self) -> CommandResult:
+    def _do_hold(self, cmd: Hold, t_s: float) -> CommandResult:
         """Hold the current position (brake smoothly); armed on the ground: HOLD mode, staying landed."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("hold denied: disarmed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed")
         if self._mode is FlightMode.HOLD:
-            return CommandResult.ok("already holding")
+            return CommandResult.ok(CommandReason.ALREADY_HOLDING)
         assert self._state is not None
         self._set_mode(FlightMode.HOLD)
         self._takeoff_target_down_m = None
         if self._flying:
-            self._guidance.plan_hold(self._now_s, self._state)
+            self._guidance.plan_hold(t_s, self._state)
         return CommandResult.ok()
 
-    def set_mode(self, mode: FlightMode) -> CommandResult:
-        """Switch mode by name (DO_SET_MODE); each mode has the rules of its command."""
+    def _do_set_mode(self, cmd: SetMode, t_s: float) -> CommandResult:
+        """Switch mode (DO_SET_MODE); each mode has the rules of its command."""
+        mode, src = cmd.mode, cmd.source
         if mode is FlightMode.READY:
             if self._armed and self._flying:
-                return CommandResult.denied("READY denied: in the air")
+                return CommandResult.denied(CommandReason.IN_AIR, "READY denied: in the air")
             self._set_mode(FlightMode.READY)
             return CommandResult.ok()
         if mode is FlightMode.TAKEOFF:
             if self._mode is FlightMode.TAKEOFF:
-                return CommandResult.ok("already taking off")
-            return self.takeoff(None)
+                return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
+            return self._do_takeoff(Takeoff(None, src), t_s)
         if mode is FlightMode.HOLD:
-            return self.hold()
+            return self._do_hold(Hold(src), t_s)
         if mode is FlightMode.MISSION:
-            return self.start_mission(None)
+            return self._do_start_mission(StartMission(None, src), t_s)
         if mode is FlightMode.RTL:
-            return self.return_to_launch()
+            return self._do_rtl(ReturnToLaunch(src), t_s)
         if mode is FlightMode.LAND:
             if not self._armed or not self._flying:
-                return CommandResult.denied("LAND denied: on the ground")
-            return self.land()
-        return self._start_offboard()
+                return CommandResult.denied(CommandReason.ON_GROUND, "LAND denied: on the ground")
+            return self._do_land(Land(src), t_s)
+        return self._start_offboard(t_s)
 
     def _start_sequencer(self, first_seq: int | None) -> bool:
         seq = self._sequencer
@@ -778,74 +711,80 @@ class AutopilotCore:
         self._planned_target_id = None
         return True
 
-    def start_mission(self, first_seq: int | None = None) -> CommandResult:
+    def _do_start_mission(self, cmd: StartMission, t_s: float) -> CommandResult:
         """Fly the mission (MISSION_START / mode MISSION): from ``first_seq`` if given, else resume where it was
         (from item 0 after COMPLETE). Disarmed: MISSION mode is set and the mission starts on arming."""
-        seq = self._sequencer
+        seq, first_seq = self._sequencer, cmd.first_seq
         if seq.total == 0:
-            return CommandResult.denied("mission denied: no mission")
+            return CommandResult.denied(CommandReason.NO_MISSION, "mission denied: no mission")
         if first_seq is not None and not 0 <= first_seq < seq.total:
-            return CommandResult.denied(f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
+            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
+                                        f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
         if self._mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
-            return CommandResult.ok("mission already running")
+            return CommandResult.ok(CommandReason.MISSION_ALREADY_RUNNING)
         if not self._armed:
             if first_seq is not None:
                 seq.set_current(first_seq)
             self._set_mode(FlightMode.MISSION)
-            return CommandResult.ok("mission starts when armed")
+            return CommandResult.ok(CommandReason.MISSION_STARTS_WHEN_ARMED)
         self._set_mode(FlightMode.MISSION)
         self._start_sequencer(first_seq)
         self._text(MavSeverity.INFO, f"Mission started at item {seq.current_seq}")
         return CommandResult.ok()
 
-    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float | None = None) -> CommandResult:
+    def _do_reposition(self, cmd: Reposition, t_s: float) -> CommandResult:
         """Fly to a point (DO_REPOSITION), then hold there (HOLD mode). NaN lat/lon: here; None/NaN alt: keep it."""
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed or not self._flying:
-            return CommandResult.denied("reposition denied: on the ground (take off first)")
-        assert self._state is not None and self._origin is not None
-        here_lat, here_lon, here_alt = geodetic_from_ned(self._origin, self._state.pos_ned_m)
+            return CommandResult.denied(CommandReason.ON_GROUND, "reposition denied: on the ground (take off first)")
+        assert self._state is not None and self._pre.origin is not None
+        lat_deg, lon_deg, alt_amsl_m = cmd.lat_deg, cmd.lon_deg, cmd.alt_amsl_m
+        here_lat, here_lon, here_alt = geodetic_from_ned(self._pre.origin, self._state.pos_ned_m)
         lat = here_lat if math.isnan(lat_deg) else lat_deg
         lon = here_lon if math.isnan(lon_deg) else lon_deg
         alt = here_alt if alt_amsl_m is None or math.isnan(alt_amsl_m) else alt_amsl_m
+        bad = CommandReason.INVALID_ARGUMENT
         if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
-            return CommandResult.denied(f"reposition denied: latitude {lat_deg!r}")
+            return CommandResult.denied(bad, f"reposition denied: latitude {lat_deg!r}")
         if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
-            return CommandResult.denied(f"reposition denied: longitude {lon_deg!r}")
+            return CommandResult.denied(bad, f"reposition denied: longitude {lon_deg!r}")
         if not math.isfinite(alt):
-            return CommandResult.denied(f"reposition denied: altitude {alt_amsl_m!r}")
-        target = ned_from_geodetic(self._origin, lat, lon, alt)
+            return CommandResult.denied(bad, f"reposition denied: altitude {alt_amsl_m!r}")
+        target = ned_from_geodetic(self._pre.origin, lat, lon, alt)
         self._set_mode(FlightMode.HOLD)
         self._takeoff_target_down_m = None
         state = self._state
-        return self._plan("reposition", lambda: self._guidance.plan_leg(self._now_s, state, [target],
-                                                                        name="reposition"))
+        return self._plan("reposition", lambda: self._guidance.plan_leg(t_s, state, [target], name="reposition"))
 
-    def set_offboard_target(self, target: OffboardTarget) -> CommandResult:
+    def _do_set_offboard_target(self, cmd: SetOffboardTarget, t_s: float) -> CommandResult:
         """A new offboard setpoint (also marks the stream live, which OFFBOARD mode needs)."""
+        target = cmd.target
         for name, vec in (("pos_ned_m", target.pos_ned_m), ("vel_ned_m_s", target.vel_ned_m_s)):
             if vec is not None and not all(math.isfinite(c) for c in vec):
-                return CommandResult.denied(f"offboard target {name} = {vec!r} is not finite")
+                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                            f"offboard target {name} = {vec!r} is not finite")
         for name, val in (("yaw_rad", target.yaw_rad), ("yaw_rate_rad_s", target.yaw_rate_rad_s)):
             if val is not None and not math.isfinite(val):
-                return CommandResult.denied(f"offboard target {name} = {val!r} is not finite")
+                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
+                                            f"offboard target {name} = {val!r} is not finite")
         self._offboard_target = target
         if self._mode is FlightMode.OFFBOARD:
             self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
                                                target.yaw_rate_rad_s)
         return CommandResult.ok()
 
-    def _start_offboard(self) -> CommandResult:
+    def _start_offboard(self, t_s: float) -> CommandResult:
         if (r := self._no_frame()) is not None:
             return r
         if not self._armed:
-            return CommandResult.denied("OFFBOARD denied: not armed")
+            return CommandResult.denied(CommandReason.NOT_ARMED, "OFFBOARD denied: not armed")
         target = self._offboard_target
         if target is None:
-            return CommandResult.rejected("OFFBOARD refused: no offboard setpoint stream")
+            return CommandResult.rejected(CommandReason.NO_OFFBOARD_STREAM,
+                                          "OFFBOARD refused: no offboard setpoint stream")
         if self._mode is FlightMode.OFFBOARD:
-            return CommandResult.ok("already in offboard")
+            return CommandResult.ok(CommandReason.ALREADY_OFFBOARD)
         assert self._state is not None
         self._set_mode(FlightMode.OFFBOARD)
         self._takeoff_target_down_m = None
@@ -856,32 +795,117 @@ class AutopilotCore:
                                            target.yaw_rate_rad_s)
         return CommandResult.ok()
 
+    def _do_set_current_item(self, cmd: SetCurrentItem, t_s: float) -> CommandResult:
+        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
+        if not self._sequencer.set_current(cmd.seq):
+            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
+                                        f"no mission item {cmd.seq} (mission has {self._sequencer.total})")
+        self._planned_target_id = None
+        return CommandResult.ok()
+
+    def _do_change_speed(self, cmd: ChangeSpeed, t_s: float) -> CommandResult:
+        """MAV_CMD_DO_CHANGE_SPEED (COMMAND_LONG/INT and the mission item alike): the ``kind`` speed; any value
+        <= 0 (-1) or NaN leaves it unchanged. Clipped to the parameter maxima. A command (not the mission's own
+        item) re-plans the current mission leg at the new speed."""
+        speed_m_s, kind = cmd.speed_m_s, cmd.kind
+        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
+            return CommandResult.ok(CommandReason.SPEED_UNCHANGED)
+        try:
+            now = self._guidance.set_speed(kind, speed_m_s)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        if self._mode is FlightMode.MISSION and cmd.source is not CommandSource.MISSION:
+            self._sequencer.restart_target()
+            self._planned_target_id = None
+        return CommandResult.ok(text=f"{kind.value} speed {now:.2f} m/s")
+
+    def _do_set_controller(self, cmd: SetController, t_s: float) -> CommandResult:
+        """Select the controller by name (disarmed only)."""
+        if self._armed:
+            return CommandResult.denied(CommandReason.ARMED, "controller change denied: disarm first")
+        try:
+            controller = make_controller(cmd.name, self.params, self.airframe)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        self._chain.set_controller(controller)
+        self._controller_name = cmd.name
+        return CommandResult.ok()
+
+    def _do_set_param(self, cmd: SetParam, t_s: float) -> CommandResult:
+        try:
+            self.params.set(cmd.name, cmd.value)
+        except ValueError as exc:
+            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
+        return CommandResult.ok()
+
+    # ---- the commands as methods (each builds its record and goes through apply) ------------------
+    def arm(self) -> CommandResult:
+        return self.apply(Arm())
+
+    def disarm(self, force: bool = False) -> CommandResult:
+        return self.apply(Disarm(force))
+
+    def takeoff(self, alt_rel_m: float | None = None) -> CommandResult:
+        return self.apply(Takeoff(alt_rel_m))
+
+    def land(self) -> CommandResult:
+        return self.apply(Land())
+
+    def return_to_launch(self) -> CommandResult:
+        return self.apply(ReturnToLaunch())
+
+    def hold(self) -> CommandResult:
+        return self.apply(Hold())
+
+    def set_mode(self, mode: FlightMode) -> CommandResult:
+        return self.apply(SetMode(mode))
+
+    def start_mission(self, first_seq: int | None = None) -> CommandResult:
+        return self.apply(StartMission(first_seq))
+
+    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float | None = None) -> CommandResult:
+        return self.apply(Reposition(lat_deg, lon_deg, alt_amsl_m))
+
+    def set_offboard_target(self, target: OffboardTarget) -> CommandResult:
+        return self.apply(SetOffboardTarget(target))
+
+    def set_current_item(self, seq: int) -> CommandResult:
+        return self.apply(SetCurrentItem(seq))
+
+    def set_speed(self, speed_m_s: float, kind: SpeedKind = SpeedKind.HORIZONTAL) -> CommandResult:
+        return self.apply(ChangeSpeed(speed_m_s, kind))
+
+    def set_controller(self, name: str) -> CommandResult:
+        return self.apply(SetController(name))
+
+    # ---- failsafes (issued as commands with source FAILSAFE) -------------------------------------
     def offboard_link_lost(self) -> None:
         """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
         self._offboard_target = None
         if self._mode is not FlightMode.OFFBOARD:
             return
+        self._sync_params()  # a parameter set since the last frame counts already
         self._text(MavSeverity.WARNING, "Offboard setpoints lost")
-        self._failsafe(int(round(self.params.get("COM_OBL_ACT"))), {0: "hold", 1: "land", 2: "rtl"})
+        self._failsafe(_OBL_ACTIONS.get(self._obl_act, _FS_HOLD))
 
     def gcs_link_lost(self) -> None:
         """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
-        action = int(round(self.params.get("NAV_DLL_ACT")))
-        if action == 0 or not (self._armed and self._flying):
+        self._sync_params()  # a parameter set since the last frame counts already
+        action = _DLL_ACTIONS.get(self._dll_act)
+        if action is None or not (self._armed and self._flying):
             return
         self._text(MavSeverity.WARNING, "GCS link lost")
-        self._failsafe(action, {1: "hold", 2: "rtl", 3: "land"})
+        self._failsafe(action)
 
-    def _failsafe(self, action: int, table: dict[int, str]) -> None:
-        what = table.get(action, "hold")
+    def _failsafe(self, action: type[Hold | Land | ReturnToLaunch]) -> None:
         if not (self._armed and self._flying):
             if self._mode is FlightMode.OFFBOARD:
                 self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
             return
-        result = {"hold": self.hold, "land": self.land, "rtl": self.return_to_launch}[what]()
+        result = self.apply(action(CommandSource.FAILSAFE))
         if not result.accepted:
-            self.hold()
-        self._text(MavSeverity.WARNING, f"Failsafe: {what}")
+            self.apply(Hold(CommandSource.FAILSAFE))
+        self._text(MavSeverity.WARNING, f"Failsafe: {_FS_NAMES[action]}")
 
     # ---- mission management ---------------------------------------------------------------------
     @property
@@ -910,40 +934,6 @@ class AutopilotCore:
             else:
                 self._set_mode(FlightMode.READY)
 
-    def set_current_item(self, seq: int) -> CommandResult:
-        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
-        if not self._sequencer.set_current(seq):
-            return CommandResult.denied(f"no mission item {seq} (mission has {self._sequencer.total})")
-        self._planned_target_id = None
-        return CommandResult.ok()
-
-    def set_speed(self, speed_m_s: float, kind: str = "horizontal") -> CommandResult:
-        """MAV_CMD_DO_CHANGE_SPEED: ``kind`` "horizontal" (speed types 0, 1), "climb" (2), "descent" (3).
-        -1 (or any value <= 0, NaN) leaves the speed unchanged. Clipped to the parameter maxima."""
-        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
-            return CommandResult.ok("speed unchanged")
-        try:
-            now = self._guidance.set_speed(kind, speed_m_s)
-        except ValueError as exc:
-            return CommandResult.denied(str(exc))
-        if self._mode is FlightMode.MISSION:
-            self._sequencer.restart_target()
-            self._planned_target_id = None
-        return CommandResult.ok(f"{kind} speed {now:.2f} m/s")
-
-    def set_controller(self, name: str) -> CommandResult:
-        """Select the controller by name (disarmed only)."""
-        if self._armed:
-            return CommandResult.denied("controller change denied: disarm first")
-        try:
-            controller = make_controller(name, self.params, self.airframe)
-        except ValueError as exc:
-            return CommandResult.denied(str(exc))
-        self._controller = controller
-        self._set_adaptation = getattr(controller, "set_adaptation_enabled", None)
-        self._controller_name = name
-        return CommandResult.ok()
-
     # ---- telemetry ------------------------------------------------------------------------------
     @property
     def mode(self) -> FlightMode:
@@ -960,7 +950,7 @@ class AutopilotCore:
     @property
     def origin(self) -> GeoPoint | None:
         """The EKF origin: the first frame's position (NED frame of ``pos_ned_m``)."""
-        return self._origin
+        return self._pre.origin
 
     @property
     def state(self) -> VehicleState | None:
@@ -979,7 +969,8 @@ class AutopilotCore:
         rate = st.rate_frd_rad_s if st is not None else ZERO3
         lat, lon, alt = self._frame_geo
         yaw = euler_from_quat(q)[2]
-        ok, reason = (False, "already armed") if self._armed else self._arming_check()
+        why = CommandReason.ALREADY_ARMED if self._armed else self._arming_check()
+        ok, reason = why is CommandReason.NONE, "" if why is CommandReason.NONE else why.value
         bat = self._battery.estimate
         seq = self._sequencer
         sp = self._setpoint
@@ -988,7 +979,7 @@ class AutopilotCore:
             time_usec=self._t_us or 0,
             mode=self._mode,
             armed=self._armed,
-            landed_state=self._landed,
+            landed_state=self._land.landed,
             pos_ned_m=pos,
             vel_ned_m_s=vel,
             q_ned_frd=q,
@@ -998,11 +989,11 @@ class AutopilotCore:
             alt_amsl_m=alt,
             alt_rel_m=self._alt_rel_m(),
             heading_rad=yaw % (2.0 * math.pi),
-            home=self._home,
-            home_ned_m=self._home_ned,
+            home=self._pre.home,
+            home_ned_m=self._pre.home_ned,
             gps_ok=self._gps_ok(),
-            gps_fix_type=self._gps_fix_type,
-            gps_satellites=self._gps_satellites,
+            gps_fix_type=self._pre.gps_fix_type,
+            gps_satellites=self._pre.gps_satellites,
             mission_seq=seq.current_seq,
             mission_total=seq.total,
             mission_state=seq.state,

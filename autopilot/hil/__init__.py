@@ -6,6 +6,9 @@
 - :mod:`.lockstep`: the lockstep protocol without I/O, both ends (``SimSide``: frame encoding, the reset
   flag, the reply to the current frame; ``AutopilotSide``: repeated frames, resets, replies stamped with the
   frame's time and the lockstep flag). The UDP server, the in-process runner and the sim link all use it.
+- :mod:`.sensor_adapter`: a simulator frame -> an SI :class:`~.sensor_adapter.SensorFrame` (IMU, baro, mag,
+  GPS, and the ground truth kept apart, labelled as truth): the only place on the autopilot side that knows
+  the HIL wire units.
 
 Pure. May import: the standard library, :mod:`autopilot.model`, pymavlink (the codec checks itself against
 it). ``sitl`` imports it to build, encode and serve its frames.

@@ -58,6 +58,7 @@ from typing import Any, Final, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.flight.modes import MavSeverity
 from autopilot.mission.items import (
     MissionItem,
     MissionItemError,
@@ -88,9 +89,9 @@ BROADCAST: Final = _Broadcast()
 
 Outgoing = list[tuple[Hashable, mavlink2.MAVLink_message]]
 
-MAV_SEVERITY_ERROR: Final = 3
-MAV_SEVERITY_WARNING: Final = 4
-MAV_SEVERITY_INFO: Final = 6
+MAV_SEVERITY_ERROR: Final = int(MavSeverity.ERROR)
+MAV_SEVERITY_WARNING: Final = int(MavSeverity.WARNING)
+MAV_SEVERITY_INFO: Final = int(MavSeverity.INFO)
 STATUSTEXT_MAX_LEN: Final = 50
 
 DEFAULT_ITEM_TIMEOUT_S: Final = 0.25
@@ -107,7 +108,7 @@ class SetCurrentVerdict(Protocol):
     def accepted(self) -> bool: ...
 
     @property
-    def reason(self) -> str: ...
+    def text(self) -> str: ...
 
 
 def make_mav(sysid: int, compid: int) -> mavlink2.MAVLink:
@@ -417,7 +418,7 @@ class MissionProtocol:
         if isinstance(verdict, bool):
             accepted, reason = verdict, "refused"
         else:
-            accepted, reason = verdict.accepted, verdict.reason
+            accepted, reason = verdict.accepted, verdict.text
         if not accepted:
             return [self._text(owner, MAV_SEVERITY_WARNING, f"Set current item {seq} failed: {reason}")]
         if self._mission_current is not None:
