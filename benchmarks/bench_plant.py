@@ -6,9 +6,10 @@ steps, and prints the median over repetitions of the mean cost per physics step.
 process's CPU time (``time.process_time``), so other load on the machine inflates them less than it
 would wall-clock time; the first repetition is a discarded warm-up.
 
-- ``no wind, no noise``: dynamics only;
+- ``no wind, no noise``: dynamics only (the fast path: rotor aero effects off);
 - ``wind + turbulence, noise``: Dryden turbulence and a gust every physics step, sensors every frame;
-- the pieces: one RK4 step alone, one derivative, one wind update.
+- ``aero effects on``: ground effect, inflow and flapping on (the per-rotor path of :mod:`sitl.physics.aero`);
+- the pieces: one RK4 step alone (both paths), one derivative, one wind update.
 
 Usage: ``python benchmarks/bench_plant.py [--steps 20000] [--reps 5]``
 """
@@ -21,7 +22,7 @@ import time
 
 import numpy as np
 
-from autopilot.model.vehicle import load_airframe
+from autopilot.model.vehicle import AERO_EFFECTS, load_airframe
 from sitl.physics.dynamics import DynamicsParams, QuadDynamics
 from sitl.physics.plant import Gust, Plant, PlantConfig, WindConfig
 from sitl.physics.wind import WindModel
@@ -48,17 +49,21 @@ def bench_plant(config: PlantConfig, steps: int, reps: int, with_sensors: bool) 
 
 def bench_pieces(n: int, reps: int) -> dict[str, float]:
     airframe = load_airframe()
-    dyn = QuadDynamics(DynamicsParams.from_airframe(airframe))
+    dyn = QuadDynamics(DynamicsParams.from_airframe(airframe, rotor_aero=airframe.rotor_aero.with_effects(())))
+    aero = QuadDynamics(DynamicsParams.from_airframe(airframe,
+                                                     rotor_aero=airframe.rotor_aero.with_effects(AERO_EFFECTS)))
     w = airframe.hover_speed_rad_s
     s = (0.0, 0.0, -10.0, 0.5, -0.2, 0.1, 0.999, 0.01, -0.02, 0.03, 0.1, -0.2, 0.05)
     coefs = dyn.load_coefficients((w, w, w, w), (w * 1.01, w, w * 0.99, w))
     loads = dyn.loads_at(coefs, 0.97)
+    aero_loads = aero.loads_at(aero.load_coefficients((w, w, w, w), (w * 1.01, w, w * 0.99, w)), 0.97)
     wind = (1.0, 2.0, 0.0)
     wm = WindModel(WindConfig(mean_ned_m_s=(3.0, 0.0, 0.0), turbulence="dryden", turbulence_intensity_m_s=1.0),
                    np.random.default_rng(0))
     out = {}
     cases = {
         "rk4_step": lambda: dyn.rk4_step(s, loads, loads, loads, wind, 0.001),
+        "rk4_step (aero path)": lambda: aero.rk4_step(s, aero_loads, aero_loads, aero_loads, wind, 0.001),
         "derivative": lambda: dyn.derivative(s, loads, 1.0, 2.0, 0.0),
         "loads_at": lambda: dyn.loads_at(coefs, 0.97),
         "wind.update (dryden)": lambda: wm.update(1.0, 0.001, 10.0, (0.0, 0.0, 0.0)),
@@ -81,7 +86,7 @@ def main() -> None:
     args = ap.parse_args()
     airframe = load_airframe()
     w = airframe.hover_speed_rad_s
-    air = dict(initial_pos_ned_m=(0.0, 0.0, -50.0), initial_motor_speeds_rad_s=(w, w, w, w))
+    air = dict(initial_pos_ned_m=(0.0, 0.0, -50.0), initial_motor_speeds_rad_s=(w, w, w, w), aero_effects=())
     calm = PlantConfig(noise=False, **air)  # type: ignore[arg-type]
     windy = PlantConfig(noise=True, wind=WindConfig(mean_ned_m_s=(4.0, 1.0, 0.0), turbulence="dryden",
                                                     turbulence_intensity_m_s=1.0,
@@ -92,6 +97,9 @@ def main() -> None:
     print(f"  no wind, noise + sensors:     {bench_plant(noisy, args.steps, args.reps, True):7.2f}"
           " us/physics step (sensors once per frame)")
     print(f"  wind + turbulence + gust, noise + sensors: {bench_plant(windy, args.steps, args.reps, True):7.2f}"
+          " us/physics step")
+    aero = PlantConfig(noise=False, **{**air, "aero_effects": AERO_EFFECTS})  # type: ignore[arg-type]
+    print(f"  aero effects on, no wind, no noise: {bench_plant(aero, args.steps, args.reps, False):7.2f}"
           " us/physics step")
     print("pieces (us per call):")
     for name, us in bench_pieces(args.steps, args.reps).items():

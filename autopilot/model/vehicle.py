@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +69,72 @@ class SensorSpec:
     gps_velocity_noise_m_s: float
 
 
+AERO_EFFECTS: tuple[str, ...] = ("ground_effect", "inflow", "flapping")
+"""The switchable rotor aerodynamic effects of the plant (:class:`RotorAero`), by name."""
+
+
+@dataclass(frozen=True, slots=True)
+class RotorAero:
+    """The rotor aerodynamic effects beyond ``k_f w^2`` thrust and the H-force, each with its switch.
+
+    The airframe file's ``[aero_effects]`` table (optional: without it every effect is off and
+    unavailable). Per rotor ``i`` with hub air velocity ``v_i = v_air + w x r_i`` (FRD), axial inflow
+    ``v_ax = -v_i,z`` (up through the disc, climbing positive) and in-plane part ``v_perp``:
+
+    - ground effect (Cheeseman & Bennett 1955, ARC R&M 3021): thrust times ``1 / (1 - (R / 4 z)^2)``
+      with ``z`` the hub's height above the ground plane, held at ``ground_effect_ratio_max`` for
+      ``z`` nearer than the height where the formula reaches it (the formula diverges at ``z = R/4``);
+    - inflow (blade-element momentum theory, linearised about hover; the form of RotorPy, Folk et al.
+      2023, ``k_z`` and ``k_h``): thrust ``- k_z w v_ax`` (less thrust climbing, more descending) and
+      translational lift ``+ k_h |v_perp|^2``;
+    - blade flapping (Hoffmann et al. 2007, AIAA GNC 2007-6461; Mahony, Kumar & Corke 2012, IEEE RAM
+      19(3)): the disc tilts away from ``v_perp`` by ``a_flap mu`` (``mu = |v_perp| / (w R)``), so the
+      thrust gets an in-plane part ``-k_f w (a_flap / R) v_perp`` at the hub, and the stiff hub adds the
+      moment ``k_flap w (z_FRD x v_perp)`` (nose up flying forward; RotorPy's ``k_flap``).
+    """
+
+    rotor_radius_m: float
+    ground_effect: bool
+    rotor_height_landed_m: float
+    """Height of the rotor hubs above the ground plane when the vehicle rests on it (down = 0), level."""
+    ground_effect_ratio_max: float
+    """Upper limit of T / T_inf (a guard, not data: the formula diverges at z = R / 4)."""
+    inflow: bool
+    inflow_coefficient_n_s_per_rad_m: float
+    """k_z: thrust lost per (rad/s of rotor speed x m/s of axial climb through the disc)."""
+    translational_lift_coefficient_n_s2_per_m2: float
+    """k_h: thrust gained per (m/s of in-plane hub airspeed)^2."""
+    flapping: bool
+    flapping_tilt_per_advance_ratio: float
+    """a_flap: disc tilt (rad) per unit advance ratio mu."""
+    flapping_moment_coefficient_nm_s_per_rad_m: float
+    """k_flap: hub moment per (rad/s of rotor speed x m/s of in-plane hub airspeed)."""
+    available: bool = True
+    """False when the airframe file has no ``[aero_effects]`` table: no effect can be switched on."""
+
+    @classmethod
+    def unavailable(cls) -> RotorAero:
+        """No ``[aero_effects]`` table: every effect off, no parameters."""
+        return cls(0.0, False, 0.0, 1.0, False, 0.0, 0.0, False, 0.0, 0.0, available=False)
+
+    @property
+    def enabled(self) -> tuple[str, ...]:
+        """The names of the effects switched on, in :data:`AERO_EFFECTS` order."""
+        return tuple(n for n in AERO_EFFECTS if getattr(self, n))
+
+    def with_effects(self, names: tuple[str, ...] | frozenset[str]) -> RotorAero:
+        """The same parameters with exactly ``names`` switched on; ValueError for an unknown name, or
+        any name when the airframe has no ``[aero_effects]`` table."""
+        unknown = sorted(set(names) - set(AERO_EFFECTS))
+        if unknown:
+            raise ValueError(f"unknown aero effect(s) {', '.join(unknown)}; known: {', '.join(AERO_EFFECTS)}")
+        if names and not self.available:
+            raise ValueError(f"aero effect(s) {', '.join(sorted(names))} requested but the airframe file has "
+                             f"no [aero_effects] table")
+        return replace(self, ground_effect="ground_effect" in names, inflow="inflow" in names,
+                       flapping="flapping" in names)
+
+
 @dataclass(frozen=True, slots=True)
 class Airframe:
     name: str
@@ -88,6 +154,8 @@ class Airframe:
     drag_area_frd_m2: Vec3
     rotor_drag_coefficient_n_s_per_rad_m: float
     sensors: SensorSpec
+    rotor_aero: RotorAero = RotorAero.unavailable()
+    """Ground effect, inflow and flapping (the ``[aero_effects]`` table), each with its switch."""
 
     # ---- derived facts -------------------------------------------------------------------------
     @property
@@ -238,12 +306,44 @@ def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airfr
         drag_area_frd_m2=_vec3(aero, "drag_area_frd_m2", "aero.", source, 0.0, 100.0),
         rotor_drag_coefficient_n_s_per_rad_m=n(aero, "rotor_drag_coefficient_n_s_per_rad_m", "aero.", 0.0, 1.0),
         sensors=sensors,
+        rotor_aero=_rotor_aero(doc, source),
     )
     if af.thrust_to_weight <= 1.0:
         raise AirframeError(f"{source}: the motors cannot lift the vehicle: thrust-to-weight "
                             f"{af.thrust_to_weight:.2f} <= 1 (check rotor.thrust_coefficient_n_per_rad2_s2, "
                             f"rotor.speed_max_rad_s, body.mass_kg)")
     return af
+
+
+def _flag(table: dict[str, Any], key: str, path: str, source: str) -> bool:
+    value = _get(table, key, path, source)
+    if not isinstance(value, bool):
+        raise AirframeError(f"{source}: '{path}{key}' must be true or false, got {value!r}")
+    return value
+
+
+def _rotor_aero(doc: dict[str, Any], source: str) -> RotorAero:
+    """The optional ``[aero_effects]`` table and its three sub-tables (all keys required when present)."""
+    if "aero_effects" not in doc:
+        return RotorAero.unavailable()
+    top = _table(doc, "aero_effects", source)
+    sub = {name: _table(top, name, source) for name in AERO_EFFECTS}
+    ge, inflow, flap = sub["ground_effect"], sub["inflow"], sub["flapping"]
+    pg, pi, pf = "aero_effects.ground_effect.", "aero_effects.inflow.", "aero_effects.flapping."
+    return RotorAero(
+        rotor_radius_m=_number(top, "rotor_radius_m", "aero_effects.", source, 0.0, 5.0, lo_open=True),
+        ground_effect=_flag(ge, "enabled", pg, source),
+        rotor_height_landed_m=_number(ge, "rotor_height_landed_m", pg, source, 0.0, 10.0, lo_open=True),
+        ground_effect_ratio_max=_number(ge, "ratio_max", pg, source, 1.0, 10.0, lo_open=True),
+        inflow=_flag(inflow, "enabled", pi, source),
+        inflow_coefficient_n_s_per_rad_m=_number(inflow, "inflow_coefficient_n_s_per_rad_m", pi, source, 0.0, 1.0),
+        translational_lift_coefficient_n_s2_per_m2=_number(inflow, "translational_lift_coefficient_n_s2_per_m2", pi,
+                                                           source, 0.0, 10.0),
+        flapping=_flag(flap, "enabled", pf, source),
+        flapping_tilt_per_advance_ratio=_number(flap, "tilt_per_advance_ratio", pf, source, 0.0, 10.0),
+        flapping_moment_coefficient_nm_s_per_rad_m=_number(flap, "moment_coefficient_nm_s_per_rad_m", pf, source,
+                                                           0.0, 1.0),
+    )
 
 
 def load_airframe(path: str | Path | None = None) -> Airframe:

@@ -14,9 +14,11 @@ backwards and have a top speed):
 
 - Rotor ``i`` at ``r_i`` (FRD) spinning at ``w_i``: thrust ``k_f w_i^2`` along -z FRD, drag torque
   ``yaw_sign_i k_m w_i^2`` about +z FRD (``yaw_sign`` = +1 for a CCW rotor, see :mod:`autopilot.model.vehicle`),
-  thrust torque ``r_i x F_i``; rotor drag (H-force) ``-k_d w_i v_a_perp`` in the rotor plane, applied at
-  ``r_i`` (Martin & Salaun 2010), with ``v_a_perp`` the body's in-plane air velocity (the hub's extra
-  velocity ``w x r_i`` from body rotation is neglected: 0.09 m/s per rad/s on this 8.6 cm arm).
+  thrust torque ``r_i x F_i``; rotor drag (H-force) ``-k_d w_i v_i_perp`` in the rotor plane, applied at
+  ``r_i`` (Martin & Salaun 2010), with ``v_i = v_a + w x r_i`` the hub's air velocity: the body's, and
+  the hub's own from body rotation. The ``w x r_i`` part is the main yaw damping a quadrotor has,
+  ``-k_d sum(w_i |r_i|^2) r`` for planar hubs (a time constant of about 2.4 s for the paper's vehicle at
+  hover; issue 14), and damps roll and pitch when the hubs sit off the centre-of-mass plane.
 - Body drag ``-0.5 rho |v_a| CdA_j v_a_j`` per FRD axis ``j``; ``v_a = v - wind`` in FRD.
 - Gravity ``m g`` along +down.
 - Euler's equation with the full inertia tensor and the rotors' angular momentum
@@ -48,8 +50,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from autopilot.model.frames import GRAVITY_M_S2, Vec3, rotate_frd_to_ned
-from autopilot.model.vehicle import Airframe
+from autopilot.model.frames import GRAVITY_M_S2, Vec3, rotate_frd_to_ned, rotate_ned_to_frd
+from autopilot.model.vehicle import Airframe, RotorAero
+from sitl.physics.aero import build_aero
 
 BodyState = tuple[float, ...]
 """(pn, pe, pd, vn, ve, vd, qw, qx, qy, qz, p, q, r): NED m, NED m/s, body-to-NED quaternion, FRD rad/s."""
@@ -58,9 +61,10 @@ MotorSpeeds = tuple[float, float, float, float]
 RotorLoads = tuple[float, ...]
 """What the rotors do at one instant, constants folded in: (thrust / m (m/s^2), tau_x (N m),
 tau_y (N m), tau_z (N m: rotor drag torques plus the spin-up reaction), rotor angular momentum h_z
-(N m s), k_d sum(w) / m (1/s), k_d sum(w x) (N s), k_d sum(w y) (N s), k_d sum(w z) (N s))."""
+(N m s), k_d sum(w) / m (1/s), k_d sum(w x) (N s), k_d sum(w y) (N s), k_d sum(w z) (N s),
+k_d sum(w (x^2 + y^2)), k_d sum(w x z), k_d sum(w y z), k_d sum(w z^2) (N m s: the hub-velocity terms))."""
 LoadCoefficients = tuple[float, ...]
-"""The rotor loads over a held command as polynomials in ``e = exp(-t / tau_m)`` (22 floats)."""
+"""The rotor loads over a held command as polynomials in ``e = exp(-t / tau_m)`` (30 floats)."""
 Matrix3 = tuple[Vec3, Vec3, Vec3]
 
 LoadCoefficientsFn = Callable[[MotorSpeeds, MotorSpeeds], LoadCoefficients]
@@ -114,6 +118,8 @@ class DynamicsParams:
     rotor_drag_coefficient_n_s_per_rad_m: float
     air_density_kg_m3: float = 1.225
     gravity_m_s2: float = GRAVITY_M_S2
+    rotor_aero: RotorAero = RotorAero.unavailable()
+    """Ground effect, inflow, flapping and their switches; any on selects the aero path (:mod:`sitl.physics.aero`)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_kg) and self.mass_kg > 0.0):
@@ -140,7 +146,8 @@ class DynamicsParams:
 
     @classmethod
     def from_airframe(cls, airframe: Airframe, air_density_kg_m3: float = 1.225,
-                      gravity_m_s2: float = GRAVITY_M_S2) -> DynamicsParams:
+                      gravity_m_s2: float = GRAVITY_M_S2, rotor_aero: RotorAero | None = None) -> DynamicsParams:
+        """The airframe's parameters; ``rotor_aero`` replaces its aero effects (their switches) when given."""
         m = airframe.motors
         return cls(
             mass_kg=airframe.mass_kg,
@@ -157,6 +164,7 @@ class DynamicsParams:
             rotor_drag_coefficient_n_s_per_rad_m=airframe.rotor_drag_coefficient_n_s_per_rad_m,
             air_density_kg_m3=air_density_kg_m3,
             gravity_m_s2=gravity_m_s2,
+            rotor_aero=airframe.rotor_aero if rotor_aero is None else rotor_aero,
         )
 
     @property
@@ -208,12 +216,17 @@ class QuadDynamics:
       the loads at its stage times t, t + h/2, t + h; the quaternion renormalised;
     - ``accelerations(state, loads, wn, we, wd) -> (a_n, a_e, a_d, f_x, f_y, f_z)``: the translational part
       of ``derivative`` only (acceleration NED, specific force FRD), for the plant's outputs.
+
+    With any aero effect of ``params.rotor_aero`` on, the same five come from :mod:`sitl.physics.aero`
+    (per-rotor thrust from the state; the loads are then the rotor speeds, :data:`aero.SpeedLoads`).
     """
 
     def __init__(self, params: DynamicsParams) -> None:
         self.params = params
+        self.aero_path = bool(params.rotor_aero.enabled)
+        """True: the per-rotor aero path integrates (some effect is on); False: the fast path."""
         (self.load_coefficients, self.loads_at, self.derivative, self.rk4_step,
-         self.accelerations) = _build(params)
+         self.accelerations) = _build_aero(params) if self.aero_path else _build(params)
         self._decays: dict[float, tuple[float, float]] = {}
 
     def rotor_loads(self, speeds_rad_s: MotorSpeeds, targets_rad_s: MotorSpeeds) -> RotorLoads:
@@ -240,6 +253,28 @@ class QuadDynamics:
         return rotate_frd_to_ned((state[6], state[7], state[8], state[9]), lb)
 
 
+def _build_aero(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative, Rk4Step, AccelerationsFn]:
+    """The aero path: loads are the rotor speeds (w_i, d_i e); accelerations from the derivative."""
+    derivative, rk4_step = build_aero(p)
+    g = p.gravity_m_s2
+
+    def load_coefficients(speeds_rad_s: MotorSpeeds, targets_rad_s: MotorSpeeds) -> LoadCoefficients:
+        c0, c1, c2, c3 = targets_rad_s
+        return (c0, c1, c2, c3, speeds_rad_s[0] - c0, speeds_rad_s[1] - c1, speeds_rad_s[2] - c2,
+                speeds_rad_s[3] - c3)
+
+    def loads_at(cf: LoadCoefficients, e: float) -> RotorLoads:
+        c0, c1, c2, c3, d0, d1, d2, d3 = cf
+        return (c0 + d0 * e, c1 + d1 * e, c2 + d2 * e, c3 + d3 * e, d0 * e, d1 * e, d2 * e, d3 * e)
+
+    def accelerations(s: BodyState, ld: RotorLoads, wn: float, we: float, wd: float) -> Accelerations:
+        d = derivative(s, ld, wn, we, wd)
+        f = rotate_ned_to_frd((s[6], s[7], s[8], s[9]), (d[3], d[4], d[5] - g))
+        return (d[3], d[4], d[5], f[0], f[1], f[2])
+
+    return load_coefficients, loads_at, derivative, rk4_step, accelerations
+
+
 def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative, Rk4Step, AccelerationsFn]:
     minv = 1.0 / p.mass_kg
     kf = p.thrust_coefficient_n_per_rad2_s2
@@ -261,6 +296,11 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
     ax0, ax1, ax2, ax3 = kd * x0, kd * x1, kd * x2, kd * x3
     ay0, ay1, ay2, ay3 = kd * y0, kd * y1, kd * y2, kd * y3
     az0, az1, az2, az3 = kd * z0, kd * z1, kd * z2, kd * z3
+    # of w, the hub-velocity (w x r_i) part of the rotor drag: kd (x^2 + y^2), kd x z, kd y z, kd z^2
+    rr0, rr1, rr2, rr3 = (kd * (x * x + y * y) for x, y in ((x0, y0), (x1, y1), (x2, y2), (x3, y3)))
+    xz0, xz1, xz2, xz3 = kd * x0 * z0, kd * x1 * z1, kd * x2 * z2, kd * x3 * z3
+    yz0, yz1, yz2, yz3 = kd * y0 * z0, kd * y1 * z1, kd * y2 * z2, kd * y3 * z3
+    zz0, zz1, zz2, zz3 = kd * z0 * z0, kd * z1 * z1, kd * z2 * z2, kd * z3 * z3
     u0, u1, u2, u3 = jr * inv_tau * s0, jr * inv_tau * s1, jr * inv_tau * s2, jr * inv_tau * s3
     g = p.gravity_m_s2
     # body drag per unit mass and axis, negated once here (-(b sp + k) a == (-b sp - k) a, bit for bit)
@@ -295,17 +335,22 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
             ax0 * c0 + ax1 * c1 + ax2 * c2 + ax3 * c3, ax0 * d0 + ax1 * d1 + ax2 * d2 + ax3 * d3,
             ay0 * c0 + ay1 * c1 + ay2 * c2 + ay3 * c3, ay0 * d0 + ay1 * d1 + ay2 * d2 + ay3 * d3,
             az0 * c0 + az1 * c1 + az2 * c2 + az3 * c3, az0 * d0 + az1 * d1 + az2 * d2 + az3 * d3,
+            rr0 * c0 + rr1 * c1 + rr2 * c2 + rr3 * c3, rr0 * d0 + rr1 * d1 + rr2 * d2 + rr3 * d3,
+            xz0 * c0 + xz1 * c1 + xz2 * c2 + xz3 * c3, xz0 * d0 + xz1 * d1 + xz2 * d2 + xz3 * d3,
+            yz0 * c0 + yz1 * c1 + yz2 * c2 + yz3 * c3, yz0 * d0 + yz1 * d1 + yz2 * d2 + yz3 * d3,
+            zz0 * c0 + zz1 * c1 + zz2 * c2 + zz3 * c3, zz0 * d0 + zz1 * d1 + zz2 * d2 + zz3 * d3,
         )
 
     def loads_at(cf: LoadCoefficients, e: float) -> RotorLoads:
         (ta, tb, tc, xa, xb, xc, ya, yb, yc, za, zb, zc,
-         ha, hb, ka, kb, sxa, sxb, sya, syb, sza, szb) = cf
+         ha, hb, ka, kb, sxa, sxb, sya, syb, sza, szb, rra, rrb, xza, xzb, yza, yzb, zza, zzb) = cf
         return (ta + e * (tb + e * tc), xa + e * (xb + e * xc), ya + e * (yb + e * yc), za + e * (zb + e * zc),
-                ha + e * hb, ka + e * kb, sxa + e * sxb, sya + e * syb, sza + e * szb)
+                ha + e * hb, ka + e * kb, sxa + e * sxb, sya + e * syb, sza + e * szb,
+                rra + e * rrb, xza + e * xzb, yza + e * yzb, zza + e * zzb)
 
     def derivative(s: BodyState, ld: RotorLoads, wn: float, we: float, wd: float) -> BodyState:
         _, _, _, vn, ve, vd, qw, qx, qy, qz, wx, wy, wz = s
-        thrust, tx, ty, tz, hz, kr, dsx, dsy, dsz = ld
+        thrust, tx, ty, tz, hz, kr, dsx, dsy, dsz, srr, sxz, syz, szz = ld
         # Rotation body -> NED, rows (r00, r01, r02), (r10, ...), (r20, ...).
         x2, y2, z2 = qx + qx, qy + qy, qz + qz
         xx, yy, zz = qx * x2, qy * y2, qz * z2
@@ -321,13 +366,13 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         az = r02 * an + r12 * ae + r22 * ad
         # Forces per unit mass in FRD: body drag per axis, rotor drag in the rotor plane, thrust along -z.
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr) * ax
-        fy = (nby * sp - kr) * ay
+        fx = (nbx * sp - kr) * ax - minv * (wy * dsz - wz * dsy)
+        fy = (nby * sp - kr) * ay - minv * (wz * dsx - wx * dsz)
         fz = nbz * sp * az - thrust
         # Torques: thrust r x F, rotor drag torque and spin-up (in the loads), r x (rotor drag force).
-        mx = tx + dsz * ay
-        my = ty - dsz * ax
-        mz = tz - ay * dsx + ax * dsy
+        mx = tx + dsz * ay + wz * sxz - wx * szz
+        my = ty - dsz * ax + wz * syz - wy * szz
+        mz = tz - ay * dsx + ax * dsy + wx * sxz + wy * syz - wz * srr
         # Euler: I dw/dt = tau - w x (I w + h_r), h_r = (0, 0, hz).
         if full_inertia:
             lx = i00 * wx + i01 * wy + i02 * wz
@@ -360,8 +405,8 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         # The translational half of derivative(), for the plant's state output once per frame: the
         # acceleration (NED) and the specific force, which is the force per unit mass f in FRD itself
         # (a - g = R f, so R^T (a - g) = f: no rotation back needed).
-        _, _, _, vn, ve, vd, qw, qx, qy, qz, _, _, _ = s
-        thrust, kr = ld[0], ld[5]
+        _, _, _, vn, ve, vd, qw, qx, qy, qz, wx, wy, wz = s
+        thrust, kr, dsx, dsy, dsz = ld[0], ld[5], ld[6], ld[7], ld[8]
         x2, y2, z2 = qx + qx, qy + qy, qz + qz
         xx, yy, zz = qx * x2, qy * y2, qz * z2
         xy, xz, yz = qx * y2, qx * z2, qy * z2
@@ -374,8 +419,8 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr) * ax
-        fy = (nby * sp - kr) * ay
+        fx = (nbx * sp - kr) * ax - minv * (wy * dsz - wz * dsy)
+        fy = (nby * sp - kr) * ay - minv * (wz * dsx - wx * dsz)
         fz = nbz * sp * az - thrust
         return (r00 * fx + r01 * fy + r02 * fz, r10 * fx + r11 * fy + r12 * fz, r20 * fx + r21 * fy + r22 * fz + g,
                 fx, fy, fz)
@@ -392,9 +437,9 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         hh = 0.5 * h
         h4 = 0.25 * h
         pn, pe, pd, vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0 = s
-        thrust0, tx0, ty0, tz0, hz0, kr0, dsx0, dsy0, dsz0 = l0
-        thrust1, tx1, ty1, tz1, hz1, kr1, dsx1, dsy1, dsz1 = l1
-        thrust2, tx2, ty2, tz2, hz2, kr2, dsx2, dsy2, dsz2 = l2
+        thrust0, tx0, ty0, tz0, hz0, kr0, dsx0, dsy0, dsz0, srr0, sxz0, syz0, szz0 = l0
+        thrust1, tx1, ty1, tz1, hz1, kr1, dsx1, dsy1, dsz1, srr1, sxz1, syz1, szz1 = l1
+        thrust2, tx2, ty2, tz2, hz2, kr2, dsx2, dsy2, dsz2, srr2, sxz2, syz2, szz2 = l2
         # stage 1: derivative at (t)
         x2, y2, z2 = qx0 + qx0, qy0 + qy0, qz0 + qz0
         xx, yy, zz = qx0 * x2, qy0 * y2, qz0 * z2
@@ -408,15 +453,15 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr0) * ax
-        fy = (nby * sp - kr0) * ay
+        fx = (nbx * sp - kr0) * ax - minv * (q0 * dsz0 - r0 * dsy0)
+        fy = (nby * sp - kr0) * ay - minv * (r0 * dsx0 - p0 * dsz0)
         fz = nbz * sp * az - thrust0
         dvn0 = r00 * fx + r01 * fy + r02 * fz
         dve0 = r10 * fx + r11 * fy + r12 * fz
         dvd0 = r20 * fx + r21 * fy + r22 * fz + g
-        mx = tx0 + dsz0 * ay
-        my = ty0 - dsz0 * ax
-        mz = tz0 - ay * dsx0 + ax * dsy0
+        mx = tx0 + dsz0 * ay + r0 * sxz0 - p0 * szz0
+        my = ty0 - dsz0 * ax + r0 * syz0 - q0 * szz0
+        mz = tz0 - ay * dsx0 + ax * dsy0 + p0 * sxz0 + q0 * syz0 - r0 * srr0
         if full_inertia:
             lx = i00 * p0 + i01 * q0 + i02 * r0
             ly = i10 * p0 + i11 * q0 + i12 * r0
@@ -453,15 +498,15 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr1) * ax
-        fy = (nby * sp - kr1) * ay
+        fx = (nbx * sp - kr1) * ax - minv * (q1 * dsz1 - r1 * dsy1)
+        fy = (nby * sp - kr1) * ay - minv * (r1 * dsx1 - p1 * dsz1)
         fz = nbz * sp * az - thrust1
         dvn1 = r00 * fx + r01 * fy + r02 * fz
         dve1 = r10 * fx + r11 * fy + r12 * fz
         dvd1 = r20 * fx + r21 * fy + r22 * fz + g
-        mx = tx1 + dsz1 * ay
-        my = ty1 - dsz1 * ax
-        mz = tz1 - ay * dsx1 + ax * dsy1
+        mx = tx1 + dsz1 * ay + r1 * sxz1 - p1 * szz1
+        my = ty1 - dsz1 * ax + r1 * syz1 - q1 * szz1
+        mz = tz1 - ay * dsx1 + ax * dsy1 + p1 * sxz1 + q1 * syz1 - r1 * srr1
         if full_inertia:
             lx = i00 * p1 + i01 * q1 + i02 * r1
             ly = i10 * p1 + i11 * q1 + i12 * r1
@@ -498,15 +543,15 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr1) * ax
-        fy = (nby * sp - kr1) * ay
+        fx = (nbx * sp - kr1) * ax - minv * (q2 * dsz1 - r2 * dsy1)
+        fy = (nby * sp - kr1) * ay - minv * (r2 * dsx1 - p2 * dsz1)
         fz = nbz * sp * az - thrust1
         dvn2 = r00 * fx + r01 * fy + r02 * fz
         dve2 = r10 * fx + r11 * fy + r12 * fz
         dvd2 = r20 * fx + r21 * fy + r22 * fz + g
-        mx = tx1 + dsz1 * ay
-        my = ty1 - dsz1 * ax
-        mz = tz1 - ay * dsx1 + ax * dsy1
+        mx = tx1 + dsz1 * ay + r2 * sxz1 - p2 * szz1
+        my = ty1 - dsz1 * ax + r2 * syz1 - q2 * szz1
+        mz = tz1 - ay * dsx1 + ax * dsy1 + p2 * sxz1 + q2 * syz1 - r2 * srr1
         if full_inertia:
             lx = i00 * p2 + i01 * q2 + i02 * r2
             ly = i10 * p2 + i11 * q2 + i12 * r2
@@ -543,15 +588,15 @@ def _build(p: DynamicsParams) -> tuple[LoadCoefficientsFn, LoadsAtFn, Derivative
         ay = r01 * an + r11 * ae + r21 * ad
         az = r02 * an + r12 * ae + r22 * ad
         sp = sqrt(ax * ax + ay * ay + az * az)
-        fx = (nbx * sp - kr2) * ax
-        fy = (nby * sp - kr2) * ay
+        fx = (nbx * sp - kr2) * ax - minv * (q3 * dsz2 - r3 * dsy2)
+        fy = (nby * sp - kr2) * ay - minv * (r3 * dsx2 - p3 * dsz2)
         fz = nbz * sp * az - thrust2
         dvn3 = r00 * fx + r01 * fy + r02 * fz
         dve3 = r10 * fx + r11 * fy + r12 * fz
         dvd3 = r20 * fx + r21 * fy + r22 * fz + g
-        mx = tx2 + dsz2 * ay
-        my = ty2 - dsz2 * ax
-        mz = tz2 - ay * dsx2 + ax * dsy2
+        mx = tx2 + dsz2 * ay + r3 * sxz2 - p3 * szz2
+        my = ty2 - dsz2 * ax + r3 * syz2 - q3 * szz2
+        mz = tz2 - ay * dsx2 + ax * dsy2 + p3 * sxz2 + q3 * syz2 - r3 * srr2
         if full_inertia:
             lx = i00 * p3 + i01 * q3 + i02 * r3
             ly = i10 * p3 + i11 * q3 + i12 * r3

@@ -12,6 +12,9 @@ contact (the home ground plane, down = 0): a resting vehicle is level, keeps its
 in the first physics step that starts with the net vertical force pointing up (thrust above weight);
 a flying vehicle that reaches down >= 0 is put back onto the plane at rest (no sinking, no bounce).
 
+Rotor aero effects (ground effect, inflow and translational lift, blade flapping; :mod:`sitl.physics.aero`):
+the airframe file switches each on or off, ``PlantConfig.aero_effects`` overrides that for a run.
+
 Randomness: two child generators are drawn from the Generator passed in at construction, one for
 the wind and one for the sensors, so switching turbulence on does not change the sensor noise
 sequence. Same seed, same calls: bit-identical states and readings.
@@ -27,7 +30,7 @@ import numpy as np
 
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Quat, Vec3, rotate_ned_to_frd
 from autopilot.model.types import fast_init
-from autopilot.model.vehicle import Airframe
+from autopilot.model.vehicle import AERO_EFFECTS, Airframe
 from sitl.physics.dynamics import (
     BodyState,
     DynamicsParams,
@@ -84,6 +87,9 @@ class PlantConfig:
     initial_yaw_rad: float = 0.0
     initial_motor_speeds_rad_s: MotorSpeeds = (0.0, 0.0, 0.0, 0.0)
     """Rotor speeds at time 0 (rad/s, motor index order), e.g. hover speed to start a hover in the air."""
+    aero_effects: tuple[str, ...] | None = None
+    """The rotor aero effects switched on (names of :data:`autopilot.model.vehicle.AERO_EFFECTS`); None: the
+    airframe file's ``enabled`` keys; ``()``: none (the fast path of :mod:`sitl.physics.dynamics`)."""
 
     def __post_init__(self) -> None:
         _finite("PlantConfig.physics_rate_hz", self.physics_rate_hz)
@@ -109,6 +115,10 @@ class PlantConfig:
                              f"got {self.initial_pos_ned_m!r}")
         _finite("PlantConfig.initial_yaw_rad", self.initial_yaw_rad)
         _finite_vec("PlantConfig.initial_motor_speeds_rad_s", self.initial_motor_speeds_rad_s, 4)
+        effects = self.aero_effects
+        if effects is not None and (not isinstance(effects, tuple) or any(n not in AERO_EFFECTS for n in effects)):
+            raise ValueError(f"PlantConfig.aero_effects must be a tuple of names out of "
+                             f"{', '.join(AERO_EFFECTS)} (or None), got {effects!r}")
 
     @property
     def physics_period_usec(self) -> int:
@@ -145,7 +155,11 @@ class Plant:
                                  f"[0, {airframe.motor_speed_max_rad_s}] rad/s, got {w!r}")
         self.airframe = airframe
         self.config = config
-        self.dynamics = QuadDynamics(DynamicsParams.from_airframe(airframe, config.air_density_kg_m3))
+        aero = airframe.rotor_aero
+        if config.aero_effects is not None:
+            aero = aero.with_effects(config.aero_effects)  # ValueError when the airframe has no [aero_effects]
+        self.dynamics = QuadDynamics(DynamicsParams.from_airframe(airframe, config.air_density_kg_m3,
+                                                                  rotor_aero=aero))
         wind_rng = np.random.default_rng(int(rng.integers(0, 2**63)))
         sensor_rng = np.random.default_rng(int(rng.integers(0, 2**63)))
         self._wind = WindModel(config.wind, wind_rng)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from autopilot.model.frames import quat_from_euler
-from autopilot.model.vehicle import Airframe
+from autopilot.model.vehicle import Airframe, load_airframe
 from sitl.physics.dynamics import (
     BodyState,
     DynamicsParams,
@@ -21,6 +21,15 @@ from sitl.physics.dynamics import (
     rotational_energy_j,
     settle_on_ground,
 )
+
+
+@pytest.fixture(scope="module")
+def airframe() -> Airframe:
+    """The paper's airframe with the rotor aero effects off: these tests hold the rigid body and its fast path
+    (the effects: tests/unit/test_plant_physics.py)."""
+    af = load_airframe()
+    return dataclasses.replace(af, rotor_aero=af.rotor_aero.with_effects(()))
+
 
 DT_S = 0.001
 NO_WIND = (0.0, 0.0, 0.0)

@@ -9,8 +9,17 @@ import numpy as np
 import pytest
 
 from autopilot.model.frames import GRAVITY_M_S2, euler_from_quat
-from autopilot.model.vehicle import Airframe
+from autopilot.model.vehicle import Airframe, load_airframe
 from sitl.physics.plant import Gust, Plant, PlantConfig, PlantState, SensorReadings, WindConfig
+
+
+@pytest.fixture(scope="module")
+def airframe() -> Airframe:
+    """The paper's airframe with the rotor aero effects off: these tests hold the plant without them
+    (the effects: tests/unit/test_plant_physics.py)."""
+    af = load_airframe()
+    return dataclasses.replace(af, rotor_aero=af.rotor_aero.with_effects(()))
+
 
 FRAME_USEC = 2000  # 500 Hz lockstep frames, two 1 kHz physics steps each
 
