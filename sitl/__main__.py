@@ -29,6 +29,7 @@ import numpy as np
 from autopilot.cli_args import int_in, number_in, positive
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Vec3
 from autopilot.model.vehicle import AirframeError, load_airframe
+from sitl.aero_args import add_aero_arguments
 
 PROG = "python -m sitl"
 log = logging.getLogger("sitl")
@@ -117,6 +118,7 @@ def configure_serve(p: argparse.ArgumentParser) -> None:
     p.add_argument("--physics-rate", type=positive, default=1000.0, metavar="HZ",
                    help="RK4 steps per simulated second, a multiple of the frame rate (default 1000)")
     p.add_argument("--no-noise", action="store_true", help="exact sensors: no noise, no bias")
+    add_aero_arguments(p)
     p.add_argument("--log", type=Path, default=None, metavar="FILE",
                    help="write ground truth, commands and sensors per frame (CSV) to FILE")
     p.add_argument("--timeout-ms", type=positive, default=100.0, metavar="MS",
@@ -169,7 +171,7 @@ def run_serve(args: argparse.Namespace) -> int:
         raise UsageError(f"wind options: {exc}") from None
     try:
         plant_config = PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind,
-                                   home=args.home)
+                                   home=args.home, aero_effects=args.aero_effects)
     except ValueError as exc:
         raise UsageError(f"plant options: {exc}") from None
     config = LockstepConfig(
@@ -182,7 +184,10 @@ def run_serve(args: argparse.Namespace) -> int:
             pin_to_cpu(args.pin_cpu)
         except (ValueError, OSError) as exc:
             raise UsageError(f"argument --pin-cpu: {exc}") from None
-    plant = Plant(airframe, plant_config, np.random.default_rng(args.seed))
+    try:
+        plant = Plant(airframe, plant_config, np.random.default_rng(args.seed))
+    except ValueError as exc:  # an effect asked for that the airframe file does not describe
+        raise UsageError(f"argument --aero: {exc}") from None
     try:
         server = LockstepServer(plant, args.home, config)
     except OSError as exc:
@@ -200,9 +205,10 @@ def run_serve(args: argparse.Namespace) -> int:
 
         signal.signal(signal.SIGINT, stop)
         signal.signal(signal.SIGTERM, stop)
-        log.info("airframe %s, seed %d, %g Hz frames, %g Hz physics, speed %s, noise %s", airframe.name, args.seed,
-                 args.frame_rate, args.physics_rate, "max" if args.speed is None else f"{args.speed:g}x",
-                 "off" if args.no_noise else "on")
+        log.info("airframe %s, seed %d, %g Hz frames, %g Hz physics, speed %s, noise %s, aero effects %s",
+                 airframe.name, args.seed, args.frame_rate, args.physics_rate,
+                 "max" if args.speed is None else f"{args.speed:g}x", "off" if args.no_noise else "on",
+                 ",".join(plant.dynamics.params.rotor_aero.enabled) or "none")
         reason = server.run()
         log.info("%s: %s", reason, server.summary())
     finally:
@@ -215,16 +221,39 @@ def run_serve(args: argparse.Namespace) -> int:
 def configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument("--airframe", type=Path, default=None, metavar="FILE", help="airframe TOML file")
     p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, metavar="S", help="seed (default 0)")
+    add_aero_arguments(p)
+    p.add_argument("--figure", type=Path, default=None, metavar="FILE",
+                   help="also fly the demo with and without ground effect (the other effects as chosen) and "
+                        "write the landing of both to FILE (PNG)")
 
 
 def run_demo(args: argparse.Namespace) -> int:
+    from sitl.physics.plant import PlantConfig
     from sitl.scenario import format_report, run_demo
 
     try:
         airframe = load_airframe(args.airframe)
     except AirframeError as exc:
         raise UsageError(f"argument --airframe: {exc}") from None
-    print(format_report(run_demo(airframe, seed=args.seed), airframe.name))
+    effects = args.aero_effects if args.aero_effects is not None else airframe.rotor_aero.enabled
+    try:
+        report = run_demo(airframe, seed=args.seed, config=PlantConfig(aero_effects=effects))
+    except ValueError as exc:
+        raise UsageError(f"argument --aero: {exc}") from None
+    print(format_report(report, airframe.name, effects))
+    if args.figure is not None:
+        from sitl.demo_figure import write_ground_effect_figure
+
+        others = tuple(e for e in effects if e != "ground_effect")
+        try:
+            runs = [(on, run_demo(airframe, seed=args.seed, config=PlantConfig(aero_effects=e)))
+                    for on, e in ((True, ("ground_effect", *others)), (False, others))]
+            path = write_ground_effect_figure(runs, airframe, others, args.figure)
+        except ValueError as exc:
+            raise UsageError(f"argument --figure: {exc}") from None
+        except OSError as exc:
+            raise UsageError(f"argument --figure: cannot write {str(args.figure)!r}: {exc.strerror or exc}") from None
+        print(f"wrote {path}")
     return 0
 
 

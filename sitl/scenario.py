@@ -64,6 +64,18 @@ class PhaseResult:
 
 
 @dataclass(frozen=True, slots=True)
+class DemoTrace:
+    """The flight frame by frame (after each frame's step), for figures."""
+
+    time_s: tuple[float, ...]
+    alt_m: tuple[float, ...]
+    """Height above home (up positive)."""
+    climb_rate_m_s: tuple[float, ...]
+    command: tuple[float, ...]
+    """The motor command of the frame (all four motors alike, 0..1)."""
+
+
+@dataclass(frozen=True, slots=True)
 class DemoReport:
     phases: tuple[PhaseResult, ...]
     hover_alt_error_max_m: float
@@ -71,6 +83,7 @@ class DemoReport:
     touchdown_speed_m_s: float
     """Descent speed just before touchdown."""
     max_alt_m: float
+    trace: DemoTrace = DemoTrace((), (), (), ())
 
 
 def _result(phase: str, plant: Plant) -> PhaseResult:
@@ -88,6 +101,16 @@ def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None
     mass = airframe.mass_kg
     n_motors = len(airframe.motors)
     phases: list[PhaseResult] = []
+    trace: tuple[list[float], list[float], list[float], list[float]] = ([], [], [], [])
+
+    def step(u: float, armed: bool = True) -> PlantState:
+        plant.sensors()  # as in lockstep: one sensor sample per frame
+        plant.step((u, u, u, u), armed, sc.frame_period_usec)
+        s = plant.state
+        for column, value in zip(trace, (plant.time_s, -s.pos_ned_m[2], -s.vel_ned_m_s[2], u), strict=True):
+            column.append(value)
+        return s
+
     hover_err = 0.0
     max_alt = 0.0
     touchdown_speed = 0.0
@@ -101,19 +124,14 @@ def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None
         alt, vs = -s.pos_ned_m[2], -s.vel_ned_m_s[2]
         accel_up = sc.kp_1_s2 * (alt_sp_m - alt) + sc.kd_1_s * (climb_sp_m_s - vs)
         thrust_n = max(0.0, mass * (GRAVITY_M_S2 + accel_up))
-        u = airframe.thrust_to_command(thrust_n / n_motors)
-        plant.sensors()  # as in lockstep: one sensor sample per frame
-        plant.step((u, u, u, u), True, sc.frame_period_usec)
-        s = plant.state
+        s = step(airframe.thrust_to_command(thrust_n / n_motors))
         max_alt = max(max_alt, -s.pos_ned_m[2])
         return s
 
     # 1. spin-up
     n = frames(sc.spin_up_s)
     for k in range(n):
-        u = airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n)
-        plant.sensors()
-        plant.step((u, u, u, u), True, sc.frame_period_usec)
+        step(airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n))
     phases.append(_result("spin-up", plant))
 
     # 2. climb
@@ -143,16 +161,16 @@ def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None
 
     # 5. land: disarmed
     for _ in range(frames(sc.land_s)):
-        plant.sensors()
-        plant.step((0.0, 0.0, 0.0, 0.0), False, sc.frame_period_usec)
+        step(0.0, armed=False)
     phases.append(_result("land", plant))
 
-    return DemoReport(tuple(phases), hover_err, touchdown_speed, max_alt)
+    return DemoReport(tuple(phases), hover_err, touchdown_speed, max_alt, DemoTrace(*(tuple(c) for c in trace)))
 
 
-def format_report(report: DemoReport, airframe_name: str) -> str:
-    """A short table of the phases, for people."""
-    lines = [f"quadpilot sitl demo: airframe {airframe_name}, the bare plant under a scripted altitude law",
+def format_report(report: DemoReport, airframe_name: str, aero_effects: tuple[str, ...] | None = None) -> str:
+    """A short table of the phases, for people (``aero_effects``: named in the heading when given)."""
+    aero = "" if aero_effects is None else f"; aero effects: {', '.join(aero_effects) or 'none'}"
+    lines = [f"quadpilot sitl demo: airframe {airframe_name}, the bare plant under a scripted altitude law{aero}",
              "",
              f"{'phase':<9} {'time s':>7} {'alt m':>7} {'climb m/s':>10} {'motor rad/s':>12} {'landed':>7}"]
     for p in report.phases:

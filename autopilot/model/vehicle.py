@@ -327,7 +327,10 @@ def _rotor_aero(doc: dict[str, Any], source: str) -> RotorAero:
     if "aero_effects" not in doc:
         return RotorAero.unavailable()
     top = _table(doc, "aero_effects", source)
-    sub = {name: _table(top, name, source) for name in AERO_EFFECTS}
+    sub = {name: _get(top, name, "aero_effects.", source) for name in AERO_EFFECTS}
+    for name, value in sub.items():
+        if not isinstance(value, dict):
+            raise AirframeError(f"{source}: 'aero_effects.{name}' must be a table, got {value!r}")
     ge, inflow, flap = sub["ground_effect"], sub["inflow"], sub["flapping"]
     pg, pi, pf = "aero_effects.ground_effect.", "aero_effects.inflow.", "aero_effects.flapping."
     return RotorAero(

@@ -41,6 +41,8 @@ class FlightSpec:
     extra_estimators: Sequence[str] = ()
     noise: bool = False
     seed: int = 0
+    aero_effects: tuple[str, ...] | None = None
+    """The plant's rotor aero effects (``PlantConfig.aero_effects``); None: the airframe file's switches."""
 
 
 @dataclass(frozen=True)
@@ -88,11 +90,12 @@ class Flight:
         return mean_over_last(self.time_s, self.altitude_errors_m)
 
 
-def start_config(airframe: Airframe, trajectory: Trajectory, wind: WindConfig, noise: bool) -> PlantConfig:
+def start_config(airframe: Airframe, trajectory: Trajectory, wind: WindConfig, noise: bool,
+                 aero_effects: tuple[str, ...] | None = None) -> PlantConfig:
     """The plant in hover at the trajectory's start: position, yaw, rotors at the hover speed."""
     start = trajectory.sample(0.0)
     return PlantConfig(noise=noise, wind=wind, initial_pos_ned_m=start.pos_ned_m, initial_yaw_rad=start.yaw_rad,
-                       initial_motor_speeds_rad_s=(airframe.hover_speed_rad_s,) * 4)
+                       initial_motor_speeds_rad_s=(airframe.hover_speed_rad_s,) * 4, aero_effects=aero_effects)
 
 
 def fly(airframe: Airframe, spec: FlightSpec) -> Flight:
@@ -100,7 +103,7 @@ def fly(airframe: Airframe, spec: FlightSpec) -> Flight:
     params = make_param_store()
     if spec.params:
         params.update(dict(spec.params))
-    config = start_config(airframe, spec.trajectory, spec.wind, spec.noise)
+    config = start_config(airframe, spec.trajectory, spec.wind, spec.noise, spec.aero_effects)
     follower = TrajectoryFollower(airframe, params, spec.controller, spec.trajectory, origin=config.home,
                                   wind_estimator=spec.wind_estimator, compensate=spec.compensate,
                                   extra_estimators=spec.extra_estimators, start_time_s=0.0)

@@ -53,6 +53,7 @@ from autopilot.guidance.trajectory import (
 )
 from autopilot.guidance.trajectory.hold import Hold
 from autopilot.model.vehicle import Airframe, AirframeError, load_airframe
+from sitl.aero_args import add_aero_arguments
 from sitl.experiments import figures
 from sitl.experiments.flight import Flight, FlightSpec, fly
 from sitl.experiments.metrics import WIND_REL_ERR_THRESHOLD, mean_over_last, settling_time_s, wind_relative_errors
@@ -101,6 +102,8 @@ class PaperSetup:
     wind_ned_m_s: tuple[float, float, float] = (3.0, 0.0, 0.0)
     wind_duration_s: float = 20.0
     seed: int = 0
+    aero_effects: tuple[str, ...] | None = None
+    """The plant's rotor aero effects (ground effect, inflow, flapping); None: the airframe file's switches."""
 
     @classmethod
     def quick(cls) -> PaperSetup:
@@ -148,18 +151,19 @@ def flight_specs(setup: PaperSetup) -> list[FlightSpec]:
                             setup.hold_after_s)
     wind = WindConfig(mean_ned_m_s=setup.wind_ned_m_s)
     whelix = setup.helix(setup.wind_duration_s)
-    seed = setup.seed
+    seed, aero = setup.seed, setup.aero_effects
     return [
-        FlightSpec("fl_nominal_helix", helix, "fl", setup.helix_duration_s, seed=seed),
-        FlightSpec("fl_wrong_params_helix", helix, "fl", setup.helix_duration_s, WRONG_PARAMS, seed=seed),
+        FlightSpec("fl_nominal_helix", helix, "fl", setup.helix_duration_s, seed=seed, aero_effects=aero),
+        FlightSpec("fl_wrong_params_helix", helix, "fl", setup.helix_duration_s, WRONG_PARAMS, seed=seed,
+                   aero_effects=aero),
         FlightSpec("adaptive_wrong_params_helix", helix, "adaptive", setup.helix_duration_s, wrong_adaptive,
-                   seed=seed),
-        FlightSpec("cubic_two_points", cubic, "fl", cubic_s, seed=seed),
-        FlightSpec("waypoints", wps, "fl", wps_s, seed=seed),
+                   seed=seed, aero_effects=aero),
+        FlightSpec("cubic_two_points", cubic, "fl", cubic_s, seed=seed, aero_effects=aero),
+        FlightSpec("waypoints", wps, "fl", wps_s, seed=seed, aero_effects=aero),
         FlightSpec("wind_without", whelix, "fl", setup.wind_duration_s, wind=wind, wind_estimator=ESTIMATORS[0],
-                   extra_estimators=ESTIMATORS[1:], seed=seed),
+                   extra_estimators=ESTIMATORS[1:], seed=seed, aero_effects=aero),
         *(FlightSpec(f"wind_with_{name}", whelix, "fl", setup.wind_duration_s, wind=wind, wind_estimator=name,
-                     compensate=True, seed=seed) for name in ESTIMATORS),
+                     compensate=True, seed=seed, aero_effects=aero) for name in ESTIMATORS),
     ]
 
 
@@ -276,12 +280,16 @@ def paper_metrics(results: PaperResults) -> dict[str, Any]:
                     "fl_gains": {n: store.get(n) for n in store if n.startswith("FL_")},
                     "helix": setup.helix_text, "wrong_params": WRONG_PARAMS,
                     "airframe": results.airframe.name, "frame_rate_hz": 500.0, "physics_rate_hz": 1000.0,
-                    "sensor_noise": False, "start": "hover at the trajectory start (no take-off)"}
+                    "sensor_noise": False, "start": "hover at the trajectory start (no take-off)",
+                    "aero_effects": list(setup.aero_effects if setup.aero_effects is not None
+                                         else results.airframe.rotor_aero.enabled)}
     out["notes"] = [
         f"{setup.helix_text}, {setup.helix_duration_s:g} s, {setup.helix_ramp_s:g} s speed ramp from rest, "
         "yaw fixed north",
         "every flight starts in hover at its trajectory's start; motor lag and limits on; sensor noise off; seed "
         f"{setup.seed}",
+        "rotor aero effects (ground effect, inflow and translational lift, blade flapping): "
+        + (", ".join(out["setup"]["aero_effects"]) or "none") + "; rotor drag on the hub air velocity always",
         "rms/max: norm of true position minus setpoint over the whole flight; z_ss_err_m = |mean altitude error| "
         "over the last 5 s (signed value, up positive, in details)",
         "(c): adaptation parameters " + (", ".join(f"{k}={v:g}" for k, v in setup.adaptive_params)
@@ -414,6 +422,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="shorter flights (a smoke run; targets may differ)")
     parser.add_argument("--no-figures", action="store_true", help="metrics.json only")
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout instead of a summary")
+    add_aero_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -426,7 +435,12 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         print(f"sitl paper: error: argument --seed: must be >= 0, got {args.seed}", file=sys.stderr)
         return 2
-    setup = replace(PaperSetup.quick() if args.quick else PaperSetup(), seed=args.seed)
+    setup = replace(PaperSetup.quick() if args.quick else PaperSetup(), seed=args.seed, aero_effects=args.aero_effects)
+    try:
+        airframe.rotor_aero.with_effects(args.aero_effects or ())
+    except ValueError as exc:
+        print(f"sitl paper: error: argument --aero: {exc}", file=sys.stderr)
+        return 2
     try:
         metrics = run_paper(args.out, airframe, setup, figures_on=not args.no_figures)
     except OSError as exc:
