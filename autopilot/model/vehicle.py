@@ -89,8 +89,11 @@ class RotorAero:
       translational lift ``+ k_h |v_perp|^2``;
     - blade flapping (Hoffmann et al. 2007, AIAA GNC 2007-6461; Mahony, Kumar & Corke 2012, IEEE RAM
       19(3)): the disc tilts away from ``v_perp`` by ``a_flap mu`` (``mu = |v_perp| / (w R)``), so the
-      thrust gets an in-plane part ``-k_f w (a_flap / R) v_perp`` at the hub, and the stiff hub adds the
-      moment ``k_flap w (z_FRD x v_perp)`` (nose up flying forward; RotorPy's ``k_flap``).
+      thrust ``T`` gets an in-plane part ``-T a_flap v_perp / (w R)`` at the hub, and the stiff hub adds the
+      moment ``k_flap w (z_FRD x v_perp)`` (nose up flying forward; RotorPy's ``k_flap``). The airframe's
+      rotor drag ``k_d`` is the identified, lumped in-plane drag (Martin & Salaun 2010; Mahony et al. 2012
+      lump induced drag and flapping the same way), so with flapping on ``k_f a_flap / R`` of it is the
+      tilted disc's (following the thrust) and the rest the H-force: ``k_f a_flap / R <= k_d``.
     """
 
     rotor_radius_m: float
@@ -308,6 +311,14 @@ def airframe_from_dict(doc: dict[str, Any], source: str = "<airframe>") -> Airfr
         sensors=sensors,
         rotor_aero=_rotor_aero(doc, source),
     )
+    ra = af.rotor_aero
+    tilt_share = (af.thrust_coefficient_n_per_rad2_s2 * ra.flapping_tilt_per_advance_ratio / ra.rotor_radius_m
+                  if ra.available else 0.0)
+    if tilt_share > af.rotor_drag_coefficient_n_s_per_rad_m:
+        raise AirframeError(f"{source}: the flapping tilt's share of the rotor drag, k_f a_flap / R = "
+                            f"{tilt_share:.3g} N s/(rad m), exceeds aero.rotor_drag_coefficient_n_s_per_rad_m = "
+                            f"{af.rotor_drag_coefficient_n_s_per_rad_m!r} (check "
+                            f"aero_effects.flapping.tilt_per_advance_ratio)")
     if af.thrust_to_weight <= 1.0:
         raise AirframeError(f"{source}: the motors cannot lift the vehicle: thrust-to-weight "
                             f"{af.thrust_to_weight:.2f} <= 1 (check rotor.thrust_coefficient_n_per_rad2_s2, "

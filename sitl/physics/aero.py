@@ -15,7 +15,11 @@ Per rotor ``i`` at hub ``r_i`` (FRD) turning at ``w_i``, with the hub's air velo
 
 - thrust along -z FRD: ``T_i = g_i (k_f w_i^2 + k_z w_i v_i,z + k_h (v_i,x^2 + v_i,y^2))``, not below 0;
   ``g_i`` the ground-effect ratio at the hub's height (1 when off), ``k_z``, ``k_h`` 0 when inflow is off;
-- in-plane force ``-(k_d + k_f a_flap / R) w_i (v_i,x, v_i,y)`` (H-force and, when on, the flapping tilt);
+- in-plane force ``-k_d w_i (v_i,x, v_i,y)`` (the identified, lumped rotor drag) with flapping off; with it on,
+  the H-force ``-(k_d - k_f a_flap / R) w_i v_perp`` plus the tilted disc's ``-T'_i a_flap v_perp / (w_i R)``,
+  ``T'_i = g_i max(0, k_f w_i^2 + k_z w_i v_i,z)`` (the rotor's own thrust; translational lift, second order in
+  mu, left out): at ``T'_i = k_f w_i^2`` the same total, so the identified drag is kept, and the tilt part
+  follows the thrust (ground effect, climb and descent) as a tilted thrust vector does;
 - moments: ``r_i x F_i``, the drag torque ``yaw_sign_i k_m w_i^2`` about +z, the flapping hub moment
   ``k_flap w_i (-v_i,y, v_i,x, 0)``; the spin-up reaction and the gyroscopic terms as in the fast path.
 
@@ -71,13 +75,25 @@ def rotor_thrust_n(k_f: float, speed_rad_s: float, hub_air_vel_frd_m_s: Vec3, ae
     return max(0.0, t)
 
 
-def flapping_force_n(k_f: float, speed_rad_s: float, hub_air_vel_frd_m_s: Vec3, aero: RotorAero) -> Vec3:
-    """The in-plane part of the thrust of a disc tilted by ``a_flap mu`` away from the in-plane airspeed:
-    ``-T (a_flap mu) v_perp / |v_perp|`` with ``T = k_f w^2``, ``mu = |v_perp| / (w R)``, i.e.
-    ``-k_f w (a_flap / R) v_perp`` (N, FRD); zero when flapping is off."""
-    if not aero.flapping:
+def h_force_coefficient(k_d: float, k_f: float, aero: RotorAero) -> float:
+    """The H-force part of the identified rotor drag ``k_d``: all of it with flapping off, else
+    ``k_d - k_f a_flap / R`` (the rest is the tilted disc's, :func:`flapping_force_n`)."""
+    return k_d - k_f * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m if aero.flapping else k_d
+
+
+def flapping_force_n(k_f: float, speed_rad_s: float, hub_air_vel_frd_m_s: Vec3, aero: RotorAero,
+                     height_m: float) -> Vec3:
+    """The in-plane part of the thrust ``T'`` of a disc tilted by ``a_flap mu`` away from the in-plane airspeed:
+    ``-T' (a_flap mu) v_perp / |v_perp|`` with ``mu = |v_perp| / (w R)``, i.e. ``-(T' / w) (a_flap / R) v_perp``
+    (N, FRD), ``T' = g max(0, k_f w^2 + k_z w v_z)`` (ground effect and inflow as switched); zero when flapping
+    is off or the rotor stands still."""
+    w = speed_rad_s
+    if not aero.flapping or w <= 0.0:
         return (0.0, 0.0, 0.0)
-    k = k_f * speed_rad_s * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m
+    per_w = k_f * w + (aero.inflow_coefficient_n_s_per_rad_m * hub_air_vel_frd_m_s[2] if aero.inflow else 0.0)
+    if aero.ground_effect:
+        per_w *= ground_effect_ratio(height_m, aero.rotor_radius_m, aero.ground_effect_ratio_max)
+    k = max(0.0, per_w) * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m
     return (-k * hub_air_vel_frd_m_s[0], -k * hub_air_vel_frd_m_s[1], 0.0)
 
 
@@ -93,9 +109,8 @@ def build_aero(p: DynamicsParams) -> AeroFns:
     """The aero path's ``derivative(state, speed_loads, wn, we, wd)`` and ``rk4_step`` for ``p``."""
     aero = p.rotor_aero
     minv, kf, km = 1.0 / p.mass_kg, p.thrust_coefficient_n_per_rad2_s2, p.torque_coefficient_nm_per_rad2_s2
-    kd = p.rotor_drag_coefficient_n_s_per_rad_m
-    if aero.flapping:
-        kd += kf * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m
+    kd = h_force_coefficient(p.rotor_drag_coefficient_n_s_per_rad_m, kf, aero)
+    tilt = aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m if aero.flapping else 0.0
     kz = aero.inflow_coefficient_n_s_per_rad_m if aero.inflow else 0.0
     kh = aero.translational_lift_coefficient_n_s2_per_m2 if aero.inflow else 0.0
     kflap = aero.flapping_moment_coefficient_nm_s_per_rad_m if aero.flapping else 0.0
@@ -123,12 +138,16 @@ def build_aero(p: DynamicsParams) -> AeroFns:
         for k, (x, y, z, sign) in enumerate(rotors):
             w = ld[k]
             vx, vy, vz = ax + wy * z - wz * y, ay + wz * x - wx * z, az + wx * y - wy * x
-            t = kf * w * w + kz * w * vz + kh * (vx * vx + vy * vy)
+            per_w = kf * w + kz * vz  # the rotor's own thrust over w (without translational lift)
+            t = w * per_w + kh * (vx * vx + vy * vy)
             if ge_on:
                 height = h_landed - s[2] - (r20 * x + r21 * y + r22 * z) + z
-                t *= ratio_max if height <= ge_h_min else 1.0 / (1.0 - ge_c / (height * height))
+                ratio = ratio_max if height <= ge_h_min else 1.0 / (1.0 - ge_c / (height * height))
+                t *= ratio
+                per_w *= ratio
             t = max(0.0, t)
-            hx, hy = -kd * w * vx, -kd * w * vy
+            k_inplane = kd * w + (tilt * per_w if per_w > 0.0 else 0.0)  # H-force and the tilted disc's part
+            hx, hy = -k_inplane * vx, -k_inplane * vy
             fx, fy, fz = fx + hx, fy + hy, fz - t
             # r x (hx, hy, -t), drag torque, flapping moment k_flap w (-vy, vx, 0), spin-up reaction
             mx += y * -t - z * hy - kflap * w * vy

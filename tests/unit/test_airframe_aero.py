@@ -69,6 +69,13 @@ def test_a_bad_value_is_named_with_its_key(doc: dict[str, Any], path: tuple[str,
         airframe_from_dict(bad, source="x.toml")
 
 
+def test_the_flapping_share_of_the_rotor_drag_cannot_exceed_it(doc: dict[str, Any]) -> None:
+    bad = copy.deepcopy(doc)
+    bad["aero_effects"]["flapping"]["tilt_per_advance_ratio"] = 5.0  # k_f a / R = 2.2e-5 > k_d = 3e-6
+    with pytest.raises(AirframeError, match="flapping tilt's share of the rotor drag"):
+        airframe_from_dict(bad, source="x.toml")
+
+
 def test_aero_option_values() -> None:
     assert aero_list("all") == AERO_EFFECTS
     assert aero_list("none") == ()

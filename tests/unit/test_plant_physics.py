@@ -20,7 +20,13 @@ import pytest
 
 from autopilot.model.frames import GRAVITY_M_S2, quat_from_euler
 from autopilot.model.vehicle import AERO_EFFECTS, Airframe, RotorAero, load_airframe
-from sitl.physics.aero import flapping_force_n, flapping_moment_nm, ground_effect_ratio, rotor_thrust_n
+from sitl.physics.aero import (
+    flapping_force_n,
+    flapping_moment_nm,
+    ground_effect_ratio,
+    h_force_coefficient,
+    rotor_thrust_n,
+)
 from sitl.physics.dynamics import DynamicsParams, QuadDynamics
 from sitl.physics.plant import Plant, PlantConfig
 
@@ -65,20 +71,25 @@ def reference_derivative(p: DynamicsParams, s: tuple[float, ...], speeds: np.nda
                                    strict=True):
         v_i = v_air + np.cross(omega, r_i)
         v_perp = v_i - v_i[2] * ez
-        thrust = p.thrust_coefficient_n_per_rad2_s2 * w**2
+        own = p.thrust_coefficient_n_per_rad2_s2 * w**2  # the rotor's own thrust, T'
         if aero.inflow:
-            thrust += aero.inflow_coefficient_n_s_per_rad_m * w * v_i[2]
-            thrust += aero.translational_lift_coefficient_n_s2_per_m2 * float(v_perp @ v_perp)
+            own += aero.inflow_coefficient_n_s_per_rad_m * w * v_i[2]
+        lift = aero.translational_lift_coefficient_n_s2_per_m2 * float(v_perp @ v_perp) if aero.inflow else 0.0
+        ratio = 1.0
         if aero.ground_effect:
             hub_height = aero.rotor_height_landed_m - (s[2] + (rot @ r_i)[2]) + r_i[2]
             z_min = aero.rotor_radius_m / 4.0 / math.sqrt(1.0 - 1.0 / aero.ground_effect_ratio_max)
-            thrust *= (aero.ground_effect_ratio_max if hub_height <= z_min
-                       else 1.0 / (1.0 - (aero.rotor_radius_m / (4.0 * hub_height)) ** 2))
-        f_i = -max(thrust, 0.0) * ez - p.rotor_drag_coefficient_n_s_per_rad_m * w * v_perp
+            ratio = (aero.ground_effect_ratio_max if hub_height <= z_min
+                     else 1.0 / (1.0 - (aero.rotor_radius_m / (4.0 * hub_height)) ** 2))
+        k_d = p.rotor_drag_coefficient_n_s_per_rad_m
+        if aero.flapping:  # the tilted disc's share of the identified rotor drag
+            k_d -= p.thrust_coefficient_n_per_rad2_s2 * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m
+        f_i = -max(ratio * (own + lift), 0.0) * ez - k_d * w * v_perp
         m_i = sign * p.torque_coefficient_nm_per_rad2_s2 * w**2 * ez
         if aero.flapping:
-            tilt = aero.flapping_tilt_per_advance_ratio * np.linalg.norm(v_perp) / (w * aero.rotor_radius_m)
-            f_i += p.thrust_coefficient_n_per_rad2_s2 * w**2 * tilt * -v_perp / max(np.linalg.norm(v_perp), 1e-300)
+            speed = float(np.linalg.norm(v_perp))
+            tilt = aero.flapping_tilt_per_advance_ratio * speed / (w * aero.rotor_radius_m)  # a_flap mu
+            f_i += max(ratio * own, 0.0) * tilt * -v_perp / max(speed, 1e-300)
             m_i += aero.flapping_moment_coefficient_nm_s_per_rad_m * w * np.cross(ez, v_perp)
         force += f_i
         moment += np.cross(r_i, f_i) + m_i
@@ -168,11 +179,12 @@ def test_held_yaw_torque_step_levels_off_at_the_closed_form_rate_and_time_consta
     Closed form for this model: about z only the rotors' drag torques and the yaw part of the rotor drag act
     (no roll or pitch: the diagonal pairs are equal; the gyroscopic and Euler terms vanish with p = q = 0),
     so ``I_zz dr/dt = tau_z - D r`` with ``tau_z = k_m sum(s_i w_i^2)`` and
-    ``D = k_d' sum(w_i |r_i|^2)``: the hub of rotor i moves at ``r |r_i|`` tangentially, its H-force
-    ``k_d' w_i r |r_i|`` acts on the arm ``|r_i|``. Hence ``r(t) = (tau_z / D) (1 - exp(-t D / I_zz))``: the
-    steady rate ``tau_z / D`` and the time constant ``I_zz / D``. ``k_d' = k_d``, plus ``k_f a_flap / R`` with
-    flapping on (the tilted disc's in-plane force has the H-force's form); ground effect (1 + 6e-7 at 100 m),
-    inflow and translational lift change every rotor's thrust alike and leave yaw alone.
+    ``D = k_d sum(w_i |r_i|^2)``: the hub of rotor i moves at ``r |r_i|`` tangentially, its rotor drag
+    ``k_d w_i r |r_i|`` acts on the arm ``|r_i|``. Hence ``r(t) = (tau_z / D) (1 - exp(-t D / I_zz))``: the
+    steady rate ``tau_z / D`` and the time constant ``I_zz / D``. With the effects on the same to first order:
+    the flapping tilt's share of ``k_d`` follows the thrust, which is ``k_f w_i^2`` here up to ``k_h (r |r_i|)^2``
+    (2e-5 of it) and the slow climb's inflow; ground effect (1 + 6e-7 at 100 m), inflow and translational lift
+    change every rotor's thrust alike and leave yaw alone.
     """
     # GIVEN a 1 % differential yaw command held at hover speed (the issue's open-loop cross-check)
     aero = airframe.rotor_aero.with_effects(effects)
@@ -182,9 +194,8 @@ def test_held_yaw_torque_step_levels_off_at_the_closed_form_rate_and_time_consta
                       aero_effects=effects)  # type: ignore[arg-type]
     plant = Plant(airframe, cfg, np.random.default_rng(0))
     commands = [airframe.speed_to_command(w) for w in speeds]
+    assert aero.enabled == effects
     k_d = airframe.rotor_drag_coefficient_n_s_per_rad_m
-    if aero.flapping:
-        k_d += airframe.thrust_coefficient_n_per_rad2_s2 * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m
     damping = k_d * sum(w * (m.position_frd_m[0] ** 2 + m.position_frd_m[1] ** 2)
                         for w, m in zip(speeds, airframe.motors, strict=True))
     tau_z = airframe.torque_coefficient_nm_per_rad2_s2 * sum(m.yaw_sign * w * w
@@ -296,26 +307,53 @@ def test_flapping_tilts_the_thrust_back_and_pitches_the_nose_up(airframe: Airfra
     aero = airframe.rotor_aero.with_effects(("flapping",))
     kf, w, v = airframe.thrust_coefficient_n_per_rad2_s2, 1800.0, (4.0, -1.0, 0.5)
     # the formula: tilt a_flap mu away from v_perp, mu = |v_perp| / (w R); force -T tilt v_perp / |v_perp|
-    mu = math.hypot(v[0], v[1]) / (w * aero.rotor_radius_m)
-    tilt = aero.flapping_tilt_per_advance_ratio * mu
-    fx, fy, fz = flapping_force_n(kf, w, v, aero)
-    assert (fx, fy) == pytest.approx((-kf * w * w * tilt * v[0] / math.hypot(v[0], v[1]),
-                                      -kf * w * w * tilt * v[1] / math.hypot(v[0], v[1])), rel=1e-12)
-    assert fz == 0.0
+    speed = math.hypot(v[0], v[1])
+    tilt = aero.flapping_tilt_per_advance_ratio * speed / (w * aero.rotor_radius_m)
+    fx, fy, fz = flapping_force_n(kf, w, v, aero, 10.0)
+    assert (fx, fy) == pytest.approx((-kf * w * w * tilt * v[0] / speed, -kf * w * w * tilt * v[1] / speed),
+                                     rel=1e-12)
+    assert fz == 0.0 and flapping_force_n(kf, 0.0, v, aero, 10.0) == (0.0, 0.0, 0.0)
+    # the tilted thrust follows the thrust: in ground effect by its ratio, descending with the inflow's
+    ratio = ground_effect_ratio(0.03, aero.rotor_radius_m, aero.ground_effect_ratio_max)
+    ge = aero.with_effects(("flapping", "ground_effect"))
+    assert flapping_force_n(kf, w, v, ge, 0.03)[0] == pytest.approx(ratio * fx, rel=1e-12)
+    both = aero.with_effects(("flapping", "inflow"))
+    own = kf * w * w + aero.inflow_coefficient_n_s_per_rad_m * w * v[2]
+    assert flapping_force_n(kf, w, v, both, 10.0)[0] == pytest.approx(fx * own / (kf * w * w), rel=1e-12)
+    # the split of the identified rotor drag: the H-force keeps k_d - k_f a_flap / R
+    k_d = airframe.rotor_drag_coefficient_n_s_per_rad_m
+    assert h_force_coefficient(k_d, kf, aero) == pytest.approx(
+        k_d - kf * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m, rel=1e-14)
+    assert h_force_coefficient(k_d, kf, aero.with_effects(())) == k_d
+    # the stiff hub's moment k_flap w (z x v_perp)
     mx, my, mz = flapping_moment_nm(w, v, aero)
     k = aero.flapping_moment_coefficient_nm_s_per_rad_m * w
     assert (mx, my, mz) == pytest.approx((-k * v[1], k * v[0], 0.0), rel=1e-14)
-    assert flapping_force_n(kf, w, v, aero.with_effects(())) == (0.0, 0.0, 0.0)
-    # in the plant: flying forward (north, level, yaw 0) the flapping moment pitches the nose up (+q)
-    # and the tilted thrust decelerates more than the H-force alone
-    s = (0.0, 0.0, -10.0, 5.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert flapping_force_n(kf, w, v, aero.with_effects(()), 10.0) == (0.0, 0.0, 0.0)
+
+
+def test_flapping_in_the_plant_keeps_the_identified_drag_and_pitches_up_flying_forward(airframe: Airframe) -> None:
+    # GIVEN level flight north at 5 m/s through still air, rotors at hover speed
     h = airframe.hover_speed_rad_s
-    d = {e: QuadDynamics(params_with(airframe, e)) for e in (("flapping",), ())}
-    out = {e: dyn.derivative(s, dyn.rotor_loads((h,) * 4, (h,) * 4), 0.0, 0.0, 0.0)  # type: ignore[arg-type]
-           for e, dyn in d.items()}
-    assert out[("flapping",)][11] > 0.0 == pytest.approx(out[()][11], abs=1e-12)
-    extra_decel = 4 * kf * h * aero.flapping_tilt_per_advance_ratio / aero.rotor_radius_m * 5.0 / airframe.mass_kg
-    assert out[()][3] - out[("flapping",)][3] == pytest.approx(extra_decel, rel=1e-12)
+    out = {}
+    for down in (-10.0, 0.0):
+        s = (0.0, 0.0, down, 5.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        for e in (("flapping",), (), ("flapping", "ground_effect"), ("ground_effect",)):
+            dyn = QuadDynamics(params_with(airframe, e))
+            out[down, e] = dyn.derivative(s, dyn.rotor_loads((h,) * 4, (h,) * 4), 0.0, 0.0, 0.0)  # type: ignore[arg-type]
+    # THEN out of ground effect the in-plane drag is the identified k_d's (the tilt is part of it) ...
+    assert out[-10.0, ("flapping",)][3] == pytest.approx(out[-10.0, ()][3], rel=1e-12)
+    # ... the stiff-hub moment pitches the nose up (+q), none without flapping
+    aero = airframe.rotor_aero
+    expected_q = 4 * aero.flapping_moment_coefficient_nm_s_per_rad_m * h * 5.0 / airframe.inertia_kg_m2[1]
+    assert out[-10.0, ("flapping",)][11] == pytest.approx(expected_q, rel=1e-12) and expected_q > 0.0
+    assert out[-10.0, ()][11] == pytest.approx(0.0, abs=1e-12)
+    # ... and on the ground plane (11 % more thrust) the tilted thrust decelerates by that much more
+    ratio = ground_effect_ratio(aero.rotor_height_landed_m, aero.rotor_radius_m, aero.ground_effect_ratio_max)
+    tilt_decel = 4 * airframe.thrust_coefficient_n_per_rad2_s2 * h * aero.flapping_tilt_per_advance_ratio \
+        / aero.rotor_radius_m * 5.0 / airframe.mass_kg
+    assert out[0.0, ("ground_effect",)][3] - out[0.0, ("flapping", "ground_effect")][3] == pytest.approx(
+        (ratio - 1.0) * tilt_decel, rel=1e-9)
 
 
 def test_plant_config_names_the_effects_and_checks_them(airframe: Airframe) -> None:
