@@ -1,8 +1,9 @@
 """quadpilot's plant: ``python -m sitl``.
 
-Pure: physics/ (dynamics: 6-DOF rigid body, motors, drag, ground contact, RK4; wind: constant, Dryden,
-gusts; sensors: IMU, mag, baro, GPS; plant: all of it stepped per frame), hil_frames (plant state to lockstep
-frames), scenario (the bare-plant demo), runner (the in-process runner that flies the autopilot core
+Pure: physics/ (dynamics: 6-DOF rigid body, motors, drag, ground contact, RK4; aero: ground effect, inflow,
+flapping; wind: constant, Dryden, gusts; sensors: IMU, mag, baro, GPS; plant: all of it stepped per frame),
+hil_frames (plant state to lockstep frames), scenario (the bare-plant demo), demo_figure (its landing
+figure), aero_args (the --aero options), runner (the in-process runner that flies the autopilot core
 through the same frames, without sockets), experiments/ (the paper's experiments), framelog (the
 per-frame log file).
 I/O shell: lockstep (the UDP lockstep server, pacing, stall reports) and __main__.
