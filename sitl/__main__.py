@@ -3,7 +3,10 @@
 Commands (the first argument; ``serve`` when it is omitted, so ``python -m sitl --speed max`` serves):
 
 - ``serve``: the lockstep server of :mod:`sitl.lockstep` on UDP ``127.0.0.1:4560 + N``.
-- ``demo``: the scripted flight of :mod:`sitl.scenario`, in-process, printed as a table.
+- ``demo``: the scripted flight of :mod:`sitl.scenario`, in-process, printed as a table (``--figure``: its
+  landing with and without ground effect).
+- ``effects``: the bare plant's open-loop responses with each rotor aero effect on and off, as a figure.
+- ``paper``: the paper's experiments (:mod:`sitl.experiments.paper`).
 
 A new command is one more entry in :data:`COMMANDS` (name -> help, options, run).
 
@@ -257,6 +260,27 @@ def run_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def configure_effects(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--airframe", type=Path, default=None, metavar="FILE", help="airframe TOML file")
+    p.add_argument("--figure", type=Path, required=True, metavar="FILE", help="the PNG to write")
+
+
+def run_effects(args: argparse.Namespace) -> int:
+    from sitl.aero_figure import write_effects_figure
+
+    try:
+        airframe = load_airframe(args.airframe)
+    except AirframeError as exc:
+        raise UsageError(f"argument --airframe: {exc}") from None
+    try:
+        print(f"wrote {write_effects_figure(airframe, args.figure)}")
+    except ValueError as exc:
+        raise UsageError(f"argument --airframe: {exc}") from None
+    except OSError as exc:
+        raise UsageError(f"argument --figure: cannot write {str(args.figure)!r}: {exc.strerror or exc}") from None
+    return 0
+
+
 def configure_paper(p: argparse.ArgumentParser) -> None:
     from sitl.experiments import paper
 
@@ -283,6 +307,8 @@ COMMANDS: dict[str, Command] = {
                      run_serve),
     "demo": Command("fly the bare plant through a scripted climb, hover and landing; print a table",
                     configure_demo, run_demo),
+    "effects": Command("draw the bare plant's open-loop responses with each rotor aero effect on and off (a PNG)",
+                       configure_effects, run_effects),
     "paper": Command("run the paper's experiments in-process on the 6-DOF plant; write figures and metrics.json",
                      configure_paper, run_paper),
 }

@@ -85,6 +85,8 @@ class PlantConfig:
     initial_pos_ned_m: Vec3 = (0.0, 0.0, 0.0)
     """Start position; down = 0 is on the ground (landed), down < 0 in the air."""
     initial_yaw_rad: float = 0.0
+    initial_vel_ned_m_s: Vec3 = (0.0, 0.0, 0.0)
+    """Start velocity (NED, m/s); must be zero when starting on the ground."""
     initial_motor_speeds_rad_s: MotorSpeeds = (0.0, 0.0, 0.0, 0.0)
     """Rotor speeds at time 0 (rad/s, motor index order), e.g. hover speed to start a hover in the air."""
     aero_effects: tuple[str, ...] | None = None
@@ -114,6 +116,10 @@ class PlantConfig:
             raise ValueError(f"PlantConfig.initial_pos_ned_m must not be below the ground (down <= 0), "
                              f"got {self.initial_pos_ned_m!r}")
         _finite("PlantConfig.initial_yaw_rad", self.initial_yaw_rad)
+        _finite_vec("PlantConfig.initial_vel_ned_m_s", self.initial_vel_ned_m_s, 3)
+        if self.initial_pos_ned_m[2] == 0.0 and any(v != 0.0 for v in self.initial_vel_ned_m_s):
+            raise ValueError(f"PlantConfig.initial_vel_ned_m_s must be zero when starting on the ground (down = 0), "
+                             f"got {self.initial_vel_ned_m_s!r}")
         _finite_vec("PlantConfig.initial_motor_speeds_rad_s", self.initial_motor_speeds_rad_s, 4)
         effects = self.aero_effects
         if effects is not None and (not isinstance(effects, tuple) or any(n not in AERO_EFFECTS for n in effects)):
@@ -194,7 +200,8 @@ class Plant:
         cfg = self.config
         half = 0.5 * cfg.initial_yaw_rad
         pn, pe, pd = (float(c) for c in cfg.initial_pos_ned_m)
-        self._body: BodyState = (pn, pe, pd, 0.0, 0.0, 0.0, math.cos(half), 0.0, 0.0, math.sin(half), 0.0, 0.0, 0.0)
+        vn, ve, vd = (float(c) for c in cfg.initial_vel_ned_m_s)
+        self._body: BodyState = (pn, pe, pd, vn, ve, vd, math.cos(half), 0.0, 0.0, math.sin(half), 0.0, 0.0, 0.0)
         w0, w1, w2, w3 = (float(c) for c in cfg.initial_motor_speeds_rad_s)
         self._w: MotorSpeeds = (w0, w1, w2, w3)
         self._targets: MotorSpeeds = self._w

@@ -1,4 +1,5 @@
-"""``python -m sitl demo`` with and without ground effect: the landing is cushioned, the figure is written."""
+"""``python -m sitl demo`` with and without ground effect: the landing is cushioned, the figure is written;
+``python -m sitl effects``: the open-loop figure of the other effects."""
 
 from __future__ import annotations
 
@@ -45,3 +46,9 @@ def test_demo_cli_rejects_a_bad_aero_option(capsys: pytest.CaptureFixture[str]) 
         main(["demo", "--aero", "lift"])
     assert exc.value.code == 2
     assert "--aero" in capsys.readouterr().err
+
+
+def test_effects_command_writes_its_figure(tmp_path: Path) -> None:
+    path = tmp_path / "effects.png"
+    assert main(["effects", "--figure", str(path)]) == 0
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000

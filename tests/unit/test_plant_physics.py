@@ -361,6 +361,11 @@ def test_plant_config_names_the_effects_and_checks_them(airframe: Airframe) -> N
         PlantConfig(aero_effects=("ground",))
     with pytest.raises(ValueError, match="aero_effects"):
         PlantConfig(aero_effects="inflow")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="initial_vel_ned_m_s must be zero when starting on the ground"):
+        PlantConfig(initial_vel_ned_m_s=(1.0, 0.0, 0.0))
+    moving = Plant(airframe, PlantConfig(initial_pos_ned_m=(0.0, 0.0, -5.0), initial_vel_ned_m_s=(1.0, -2.0, 0.5)),
+                   np.random.default_rng(0))
+    assert moving.state.vel_ned_m_s == (1.0, -2.0, 0.5)
     bare = dataclasses.replace(airframe, rotor_aero=RotorAero.unavailable())
     with pytest.raises(ValueError, match=r"no \[aero_effects\] table"):
         Plant(bare, PlantConfig(aero_effects=("inflow",)), np.random.default_rng(0))
