@@ -119,29 +119,35 @@ def build_aero(p: DynamicsParams) -> AeroFns:
     ge_c = (0.25 * aero.rotor_radius_m) ** 2
     ge_h_min = math.sqrt(ge_c / (1.0 - 1.0 / ratio_max)) if ratio_max > 1.0 else math.inf
     rotors = tuple((x, y, z, s) for (x, y, z), s in zip(p.motor_positions_frd_m, p.motor_yaw_signs, strict=True))
-    jr, inv_tau, g = p.rotor_inertia_kg_m2, 1.0 / p.motor_time_constant_s, p.gravity_m_s2
+    jr, g = p.rotor_inertia_kg_m2, p.gravity_m_s2
+    jr_tau = jr * (1.0 / p.motor_time_constant_s)
+    sqrt = math.sqrt
     cdx, cdy, cdz = (0.5 * p.air_density_kg_m3 * c for c in p.drag_area_frd_m2)
     inertia = p.inertia_tensor_kg_m2
     inv = p.inertia_inverse_kg_m2
 
-    def wrench(s: State, ld: SpeedLoads, wn: float, we: float, wd: float) -> tuple[float, ...]:
-        """(F_x, F_y, F_z (N, FRD, gravity excluded), M_x, M_y, M_z (N m), h_z (N m s), R row 2 (3))."""
+    full_inertia = any(inertia[a][b] != 0.0 for a in range(3) for b in range(3) if a != b)
+    i00, i11, i22 = inertia[0][0], inertia[1][1], inertia[2][2]
+    j00, j11, j22 = inv[0][0], inv[1][1], inv[2][2]
+
+    def derivative(s: State, ld: SpeedLoads, wn: float, we: float, wd: float) -> State:
         qw, qx, qy, qz, wx, wy, wz = s[6], s[7], s[8], s[9], s[10], s[11], s[12]
         r00, r01, r02 = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz), 2.0 * (qx * qz + qw * qy)
         r10, r11, r12 = 2.0 * (qx * qy + qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz - qw * qx)
         r20, r21, r22 = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
         an, ae, ad = s[3] - wn, s[4] - we, s[5] - wd
         ax, ay, az = (r00 * an + r10 * ae + r20 * ad, r01 * an + r11 * ae + r21 * ad, r02 * an + r12 * ae + r22 * ad)
-        sp = math.sqrt(ax * ax + ay * ay + az * az)
-        fx, fy, fz = -cdx * sp * ax, -cdy * sp * ay, -cdz * sp * az
+        sp = sqrt(ax * ax + ay * ay + az * az)
+        fx, fy, fz = -cdx * sp * ax, -cdy * sp * ay, -cdz * sp * az  # body drag (N, FRD)
         mx = my = mz = hz = 0.0
+        down = s[2]
         for k, (x, y, z, sign) in enumerate(rotors):
             w = ld[k]
-            vx, vy, vz = ax + wy * z - wz * y, ay + wz * x - wx * z, az + wx * y - wy * x
+            vx, vy, vz = ax + wy * z - wz * y, ay + wz * x - wx * z, az + wx * y - wy * x  # hub air velocity
             per_w = kf * w + kz * vz  # the rotor's own thrust over w (without translational lift)
             t = w * per_w + kh * (vx * vx + vy * vy)
             if ge_on:
-                height = h_landed - s[2] - (r20 * x + r21 * y + r22 * z) + z
+                height = h_landed - down - (r20 * x + r21 * y + r22 * z) + z
                 ratio = ratio_max if height <= ge_h_min else 1.0 / (1.0 - ge_c / (height * height))
                 t *= ratio
                 per_w *= ratio
@@ -149,29 +155,31 @@ def build_aero(p: DynamicsParams) -> AeroFns:
             k_inplane = kd * w + (tilt * per_w if per_w > 0.0 else 0.0)  # H-force and the tilted disc's part
             hx, hy = -k_inplane * vx, -k_inplane * vy
             fx, fy, fz = fx + hx, fy + hy, fz - t
-            # r x (hx, hy, -t), drag torque, flapping moment k_flap w (-vy, vx, 0), spin-up reaction
+            # r x (hx, hy, -t), flapping moment k_flap w (-vy, vx, 0), drag torque, spin-up reaction
             mx += y * -t - z * hy - kflap * w * vy
             my += z * hx + x * t + kflap * w * vx
-            mz += x * hy - y * hx + sign * (km * w * w - jr * inv_tau * ld[4 + k])
+            mz += x * hy - y * hx + sign * (km * w * w - jr_tau * ld[4 + k])
             hz -= jr * sign * w
-        return fx, fy, fz, mx, my, mz, hz, r00, r01, r02, r10, r11, r12, r20, r21, r22
-
-    def derivative(s: State, ld: SpeedLoads, wn: float, we: float, wd: float) -> State:
-        fx, fy, fz, mx, my, mz, hz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = wrench(s, ld, wn, we, wd)
-        wx, wy, wz = s[10], s[11], s[12]
-        lx, ly, lz = (inertia[0][0] * wx + inertia[0][1] * wy + inertia[0][2] * wz,
-                      inertia[1][0] * wx + inertia[1][1] * wy + inertia[1][2] * wz,
-                      inertia[2][0] * wx + inertia[2][1] * wy + inertia[2][2] * wz + hz)
-        mx, my, mz = mx - (wy * lz - wz * ly), my - (wz * lx - wx * lz), mz - (wx * ly - wy * lx)
-        qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+        if full_inertia:
+            lx, ly, lz = (inertia[0][0] * wx + inertia[0][1] * wy + inertia[0][2] * wz,
+                          inertia[1][0] * wx + inertia[1][1] * wy + inertia[1][2] * wz,
+                          inertia[2][0] * wx + inertia[2][1] * wy + inertia[2][2] * wz + hz)
+            mx, my, mz = mx - (wy * lz - wz * ly), my - (wz * lx - wx * lz), mz - (wx * ly - wy * lx)
+            dp = inv[0][0] * mx + inv[0][1] * my + inv[0][2] * mz
+            dq = inv[1][0] * mx + inv[1][1] * my + inv[1][2] * mz
+            dr = inv[2][0] * mx + inv[2][1] * my + inv[2][2] * mz
+        else:  # the same, diagonal: I w = (i00 wx, i11 wy, i22 wz + hz)
+            lx, ly, lz = i00 * wx, i11 * wy, i22 * wz + hz
+            dp = (mx - (wy * lz - wz * ly)) * j00
+            dq = (my - (wz * lx - wx * lz)) * j11
+            dr = (mz - (wx * ly - wy * lx)) * j22
         fx, fy, fz = fx * minv, fy * minv, fz * minv
         return (
             s[3], s[4], s[5],
             r00 * fx + r01 * fy + r02 * fz, r10 * fx + r11 * fy + r12 * fz, r20 * fx + r21 * fy + r22 * fz + g,
             -0.5 * (qx * wx + qy * wy + qz * wz), 0.5 * (qw * wx + qy * wz - qz * wy),
             0.5 * (qw * wy - qx * wz + qz * wx), 0.5 * (qw * wz + qx * wy - qy * wx),
-            inv[0][0] * mx + inv[0][1] * my + inv[0][2] * mz, inv[1][0] * mx + inv[1][1] * my + inv[1][2] * mz,
-            inv[2][0] * mx + inv[2][1] * my + inv[2][2] * mz,
+            dp, dq, dr,
         )
 
     def rk4_step(s: State, l0: SpeedLoads, l1: SpeedLoads, l2: SpeedLoads, wind: Vec3, h: float) -> State:
