@@ -81,7 +81,7 @@ class DemoReport:
     hover_alt_error_max_m: float
     """Largest |altitude - hover altitude| in the hover phase once settled (after ``hover_settle_s``)."""
     touchdown_speed_m_s: float
-    """Descent speed just before touchdown."""
+    """Descent speed at the first ground contact of the descent (:attr:`Plant.touchdown_speed_m_s`)."""
     max_alt_m: float
     trace: DemoTrace = DemoTrace((), (), (), ())
 
@@ -150,12 +150,15 @@ def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None
 
     # 4. descend until touchdown
     alt_sp = sc.hover_alt_m
+    first_contact: float | None = None
     for _ in range(frames(sc.descend_timeout_s)):
         alt_sp = max(-sc.touchdown_margin_m, alt_sp - sc.descent_rate_m_s * dt_s)
         before = plant.state
         s = fly(alt_sp, -sc.descent_rate_m_s if alt_sp > -sc.touchdown_margin_m else 0.0)
+        if first_contact is None and plant.touchdown_speed_m_s is not None:
+            first_contact = plant.touchdown_speed_m_s  # in ground effect it may lift off again: fly on
         if s.landed:
-            touchdown_speed = before.vel_ned_m_s[2]
+            touchdown_speed = before.vel_ned_m_s[2] if first_contact is None else first_contact
             break
     phases.append(_result("descend", plant))
 

@@ -207,6 +207,7 @@ class Plant:
         self._targets: MotorSpeeds = self._w
         self._loads: RotorLoads | None = None
         self._landed = pd == 0.0
+        self._touchdown_down_m_s: float | None = None
         self._time_usec = 0
         self._wind.reset()
         self._sensors.reset()
@@ -273,6 +274,7 @@ class Plant:
             else:
                 body = rk4_step(body, loads, loads_half, loads_end, wind, dt)
             if not landed and body[2] >= 0.0:
+                self._touchdown_down_m_s = body[5]
                 body = settle_on_ground(body)
                 landed = True
             loads = loads_end
@@ -288,6 +290,13 @@ class Plant:
         self._state = None
 
     # ---- outputs -----------------------------------------------------------------------------------
+    @property
+    def touchdown_speed_m_s(self) -> float | None:
+        """Down speed (m/s) with which the vehicle last reached the ground (at the end of the physics step that
+        did), None if it has not since the start or the last reset. In ground effect a vehicle near hover
+        thrust can touch down, lift off again and touch down once more: this is the latest."""
+        return self._touchdown_down_m_s
+
     @property
     def state(self) -> PlantState:
         """The true state now (built once per step, on first use)."""

@@ -29,8 +29,10 @@ def test_ground_effect_slows_the_last_centimetres_of_the_descent(airframe: Airfr
     # ... and in the last 5 mm the ground effect (T/T_inf = 1.10 at the hubs there) has slowed the descent
     assert -_rate_at(off, 0.005) == pytest.approx(0.5, abs=0.005)
     assert 0.40 < -_rate_at(on, 0.005) < -_rate_at(off, 0.005) - 0.02
-    # and both end landed, disarmed
+    # and both end landed, disarmed; the first contact is the reported touchdown: softer in ground effect
     assert on.phases[-1].landed and off.phases[-1].landed
+    assert off.touchdown_speed_m_s == pytest.approx(0.5, abs=0.01)
+    assert 0.40 < on.touchdown_speed_m_s < off.touchdown_speed_m_s - 0.02
     aero = airframe.rotor_aero
     assert 1.0 / (1.0 - (aero.rotor_radius_m / (4 * (aero.rotor_height_landed_m + 0.005))) ** 2) > 1.07
 

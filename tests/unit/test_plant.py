@@ -146,11 +146,17 @@ def test_lifts_off_only_when_thrust_exceeds_weight(airframe: Airframe) -> None:
 def test_touchdown_stops_without_sinking_or_bouncing(airframe: Airframe) -> None:
     # GIVEN a hovering vehicle 2 m up that reduces thrust to 80 % of its weight
     plant = hover_plant(airframe, down_m=-2.0)
+    assert plant.touchdown_speed_m_s is None
     states = run(plant, [airframe.thrust_to_command(0.8 * airframe.weight_n / 4)] * 4, 3.0)
     # THEN it comes down, touches, and stays down: never below the ground, no bounce
     assert all(s.pos_ned_m[2] <= 0.0 for s in states)
     first = next(i for i, s in enumerate(states) if s.landed)
     assert all(s.landed and s.pos_ned_m[2] == 0.0 and s.vel_ned_m_s == (0.0, 0.0, 0.0) for s in states[first:])
+    # and the plant reports the speed it touched down with: about that of the frame before, still accelerating
+    v_before = states[first - 1].vel_ned_m_s[2]
+    assert plant.touchdown_speed_m_s is not None and v_before < plant.touchdown_speed_m_s < v_before + 0.05
+    plant.reset()
+    assert plant.touchdown_speed_m_s is None
 
 
 def test_never_below_ground_under_random_commands(airframe: Airframe) -> None:
