@@ -64,13 +64,26 @@ class PhaseResult:
 
 
 @dataclass(frozen=True, slots=True)
+class DemoTrace:
+    """The flight frame by frame (after each frame's step), for figures."""
+
+    time_s: tuple[float, ...]
+    alt_m: tuple[float, ...]
+    """Height above home (up positive)."""
+    climb_rate_m_s: tuple[float, ...]
+    command: tuple[float, ...]
+    """The motor command of the frame (all four motors alike, 0..1)."""
+
+
+@dataclass(frozen=True, slots=True)
 class DemoReport:
     phases: tuple[PhaseResult, ...]
     hover_alt_error_max_m: float
     """Largest |altitude - hover altitude| in the hover phase once settled (after ``hover_settle_s``)."""
     touchdown_speed_m_s: float
-    """Descent speed just before touchdown."""
+    """Descent speed at the first ground contact of the descent (:attr:`Plant.touchdown_speed_m_s`)."""
     max_alt_m: float
+    trace: DemoTrace = DemoTrace((), (), (), ())
 
 
 def _result(phase: str, plant: Plant) -> PhaseResult:
@@ -80,7 +93,7 @@ def _result(phase: str, plant: Plant) -> PhaseResult:
 
 
 class _DemoFlight:
-    """The plant under the script's altitude law, phase by phase (:func:`run_demo`)."""
+    """The plant under the script's altitude law, phase by phase (:func:`run_demo`), traced frame by frame."""
 
     def __init__(self, airframe: Airframe, plant: Plant, sc: DemoScript) -> None:
         self.airframe = airframe
@@ -88,31 +101,37 @@ class _DemoFlight:
         self.sc = sc
         self.dt_s = sc.frame_period_usec * 1e-6
         self.max_alt = 0.0
+        self.trace: tuple[list[float], list[float], list[float], list[float]] = ([], [], [], [])
 
     def frames(self, duration_s: float) -> int:
         return max(1, round(duration_s / self.dt_s))
 
+    def step(self, u: float, armed: bool = True) -> PlantState:
+        plant = self.plant
+        plant.sensors()  # as in lockstep: one sensor sample per frame
+        plant.step((u, u, u, u), armed, self.sc.frame_period_usec)
+        s = plant.state
+        for column, value in zip(self.trace, (plant.time_s, -s.pos_ned_m[2], -s.vel_ned_m_s[2], u), strict=True):
+            column.append(value)
+        return s
+
     def fly(self, alt_sp_m: float, climb_sp_m_s: float) -> PlantState:
         """One frame of the altitude PD to the setpoint; the state after it."""
-        sc, plant, airframe = self.sc, self.plant, self.airframe
-        s = plant.state
+        sc, airframe = self.sc, self.airframe
+        s = self.plant.state
         alt, vs = -s.pos_ned_m[2], -s.vel_ned_m_s[2]
         accel_up = sc.kp_1_s2 * (alt_sp_m - alt) + sc.kd_1_s * (climb_sp_m_s - vs)
         thrust_n = max(0.0, airframe.mass_kg * (GRAVITY_M_S2 + accel_up))
-        u = airframe.thrust_to_command(thrust_n / len(airframe.motors))
-        plant.sensors()  # as in lockstep: one sensor sample per frame
-        plant.step((u, u, u, u), True, sc.frame_period_usec)
-        s = plant.state
+        s = self.step(airframe.thrust_to_command(thrust_n / len(airframe.motors)))
         self.max_alt = max(self.max_alt, -s.pos_ned_m[2])
         return s
 
     def spin_up(self) -> None:
-        sc, plant, airframe = self.sc, self.plant, self.airframe
+        sc, airframe = self.sc, self.airframe
         n = self.frames(sc.spin_up_s)
         for k in range(n):
-            u = airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed * (k + 1) / n)
-            plant.sensors()
-            plant.step((u, u, u, u), True, sc.frame_period_usec)
+            self.step(airframe.speed_to_command(airframe.hover_speed_rad_s * sc.spin_up_fraction_of_hover_speed
+                                                * (k + 1) / n))
 
     def climb(self) -> None:
         sc = self.sc
@@ -131,22 +150,24 @@ class _DemoFlight:
         return hover_err
 
     def descend(self) -> float:
-        """Descend until touchdown; the vertical speed just before it (0 if none)."""
+        """Descend until touchdown; the descent speed at the first ground contact (0 if none)."""
         sc = self.sc
         alt_sp = sc.hover_alt_m
+        first_contact: float | None = None
         for _ in range(self.frames(sc.descend_timeout_s)):
             alt_sp = max(-sc.touchdown_margin_m, alt_sp - sc.descent_rate_m_s * self.dt_s)
             before = self.plant.state
             s = self.fly(alt_sp, -sc.descent_rate_m_s if alt_sp > -sc.touchdown_margin_m else 0.0)
+            if first_contact is None and self.plant.touchdown_speed_m_s is not None:
+                first_contact = self.plant.touchdown_speed_m_s  # in ground effect it may lift off again: fly on
             if s.landed:
-                return before.vel_ned_m_s[2]
+                return before.vel_ned_m_s[2] if first_contact is None else first_contact
         return 0.0
 
     def land(self) -> None:
         """Disarmed on the ground."""
         for _ in range(self.frames(self.sc.land_s)):
-            self.plant.sensors()
-            self.plant.step((0.0, 0.0, 0.0, 0.0), False, self.sc.frame_period_usec)
+            self.step(0.0, armed=False)
 
 
 def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None,
@@ -167,12 +188,14 @@ def run_demo(airframe: Airframe, seed: int = 0, script: DemoScript | None = None
     phases.append(_result("descend", plant))
     flight.land()
     phases.append(_result("land", plant))
-    return DemoReport(tuple(phases), hover_err, touchdown_speed, flight.max_alt)
+    return DemoReport(tuple(phases), hover_err, touchdown_speed, flight.max_alt,
+                      DemoTrace(*(tuple(c) for c in flight.trace)))
 
 
-def format_report(report: DemoReport, airframe_name: str) -> str:
-    """A short table of the phases, for people."""
-    lines = [f"quadpilot sitl demo: airframe {airframe_name}, the bare plant under a scripted altitude law",
+def format_report(report: DemoReport, airframe_name: str, aero_effects: tuple[str, ...] | None = None) -> str:
+    """A short table of the phases, for people (``aero_effects``: named in the heading when given)."""
+    aero = "" if aero_effects is None else f"; aero effects: {', '.join(aero_effects) or 'none'}"
+    lines = [f"quadpilot sitl demo: airframe {airframe_name}, the bare plant under a scripted altitude law{aero}",
              "",
              f"{'phase':<9} {'time s':>7} {'alt m':>7} {'climb m/s':>10} {'motor rad/s':>12} {'landed':>7}"]
     for p in report.phases:

@@ -19,6 +19,9 @@ EXCEPTIONS: dict[str, str] = {
     # permanent: the hand-unrolled RK4 stages of the rigid-body dynamics (code generated once, flat for speed)
     "sitl/physics/dynamics.py::_build": "hand-unrolled RK4 stages",
     "sitl/physics/dynamics.py::rk4_step": "hand-unrolled RK4 stages",
+    # the closure factory of the aero path's derivative (flat, constants bound once, for speed); the
+    # derivative inside it is under the limit
+    "sitl/physics/aero.py::build_aero": "closure factory of the aero derivative",
     # temporary (A1, not finished by its deadline): the core's command handlers and mode machine still live in
     # the class (land detector, pre-flight, control chain and estimator are stages already); next: a
     # commander and the mission bridge out of it
