@@ -4,6 +4,8 @@ Commands (the first argument; ``serve`` when it is omitted, so ``python -m sitl 
 
 - ``serve``: the lockstep server of :mod:`sitl.lockstep` on UDP ``127.0.0.1:4560 + N``.
 - ``demo``: the scripted flight of :mod:`sitl.scenario`, in-process, printed as a table.
+- ``paper``: the paper's experiments (:mod:`sitl.experiments.paper`).
+- ``sweep``: sweeps of in-process flights, serially or on Dask (:mod:`sitl.experiments.sweep`).
 
 A new command is one more entry in :data:`COMMANDS` (name -> help, options, run).
 
@@ -240,6 +242,18 @@ def run_paper(args: argparse.Namespace) -> int:
     return paper.run(args)
 
 
+def configure_sweep(p: argparse.ArgumentParser) -> None:
+    from sitl.experiments.sweep import driver
+
+    driver.add_arguments(p)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from sitl.experiments.sweep import driver
+
+    return driver.run(args)
+
+
 # ---- commands ---------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -256,6 +270,8 @@ COMMANDS: dict[str, Command] = {
                     configure_demo, run_demo),
     "paper": Command("run the paper's experiments in-process on the 6-DOF plant; write figures and metrics.json",
                      configure_paper, run_paper),
+    "sweep": Command("Monte-Carlo and parameter sweeps of in-process flights, serially or on Dask; write results.csv",
+                     configure_sweep, run_sweep),
 }
 DEFAULT_COMMAND = "serve"
 

@@ -13,12 +13,12 @@ PACKAGES = ("autopilot", "sitl", "groundstation")
 # I/O shells: the only modules allowed to touch sockets, clocks, threads and processes.
 SHELL_PREFIXES = {
     "autopilot": ("autopilot.shell", "autopilot.__main__"),
-    "sitl": ("sitl.lockstep", "sitl.__main__", "sitl.launch"),
+    "sitl": ("sitl.lockstep", "sitl.__main__", "sitl.launch", "sitl.experiments.sweep.driver"),
     "groundstation": ("groundstation.client", "groundstation.launcher", "groundstation.__main__",
                       "groundstation.watch", "groundstation.demo"),
 }
 IMPURE_MODULES = ("socket", "time", "threading", "asyncio", "subprocess", "multiprocessing", "select",
-                  "selectors", "signal", "serial", "pymavlink.mavutil", "concurrent")
+                  "selectors", "signal", "serial", "pymavlink.mavutil", "concurrent", "dask", "distributed")
 
 
 def module_name(path: Path) -> str:
