@@ -150,9 +150,9 @@ def test_metrics_on_known_arrays() -> None:
     assert e == pytest.approx(1e-6 * (4 * 50.0**3 + 100.0**3 + 3 * 50.0**3) * 0.002)
     assert m.divergence(t, pos, sp, 50.0) is None
     pos[7, 0] = 60.0
-    assert "position error 60.0 m > diverge_m 50 m at t = 3.500 s" == m.divergence(t, pos, sp, 50.0)
+    assert m.divergence(t, pos, sp, 50.0) == "position error 60.0 m > diverge_m 50 m at t = 3.500 s"
     pos[9, 1] = math.nan
-    assert "non-finite position at t = 4.500 s" == m.divergence(t, pos, sp, 50.0)
+    assert m.divergence(t, pos, sp, 50.0) == "non-finite position at t = 4.500 s"
 
 
 def test_results_file_resumes_and_cuts_a_half_written_row(tmp_path: Path) -> None:

@@ -67,7 +67,7 @@ def run_on_dask(todo: Sequence[RunConfig], address: str | None, workers: int,
     cluster = None
     if address is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.WARNING)
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING)
     try:
         with Client(cluster if cluster is not None else address, timeout=30) as client:
             if address is not None and not client.scheduler_info().get("workers"):
@@ -161,6 +161,7 @@ def _check_args(args: argparse.Namespace) -> str | None:
 def run(args: argparse.Namespace) -> int:
     """Run the sweep for parsed ``args``; 0 done, 2 bad input, 130 interrupted."""
     console = Console(stderr=True)
+    logging.getLogger("distributed").setLevel(logging.WARNING)  # the cluster's INFO lines drown the progress bar
     problem = _check_args(args)
     if problem is not None:
         print(f"sitl sweep: error: {problem}", file=sys.stderr)
