@@ -21,6 +21,7 @@ option, a results.csv of another spec), 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import os
 import sys
@@ -28,6 +29,7 @@ import time
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -59,6 +61,19 @@ def run_serially(todo: Sequence[RunConfig]) -> Generator[RunRow, None, None]:
         yield run_one(config)
 
 
+class SweepDriverError(RuntimeError):
+    """The cluster cannot fly the runs (its workers cannot import this package): exit code 2."""
+
+
+def _import_on_workers(client: Any) -> None:
+    """Import the run code on every worker now (once, before the clock starts; a clear error without it)."""
+    try:
+        client.run(importlib.import_module, run_one.__module__)
+    except Exception as exc:  # noqa: BLE001 - whatever a worker raised, the message says which
+        raise SweepDriverError(f"the Dask workers cannot import {run_one.__module__} "
+                               f"(install quadpilot where they run): {type(exc).__name__}: {exc}") from None
+
+
 def run_on_dask(todo: Sequence[RunConfig], address: str | None, workers: int,
                 on_ready: Callable[[], None] = lambda: None) -> Generator[RunRow, None, None]:
     """Rows as runs finish on a Dask cluster (a LocalCluster of ``workers`` processes unless ``address``)."""
@@ -72,6 +87,7 @@ def run_on_dask(todo: Sequence[RunConfig], address: str | None, workers: int,
         with Client(cluster if cluster is not None else address, timeout=30) as client:
             if address is not None and not client.scheduler_info().get("workers"):
                 log.warning("the scheduler at %s has no workers yet; runs wait for one", address)
+            _import_on_workers(client)
             on_ready()
             by_key = {f"sweep-run-{c.key}": c for c in todo}
             futures = client.map(run_one, list(todo), key=list(by_key), pure=False)
@@ -170,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
         spec = load_spec(args.spec)
         outcome = run_sweep(spec, args.out, address=args.scheduler, workers=args.workers, console=console,
                             quiet=args.quiet)
-    except (SweepSpecError, ResultsError) as exc:
+    except (SweepSpecError, ResultsError, SweepDriverError) as exc:
         print(f"sitl sweep: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
