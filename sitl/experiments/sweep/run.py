@@ -35,8 +35,10 @@ from autopilot.flight.core import AutopilotCore
 from autopilot.flight.param_table import make_param_store
 from autopilot.flight.script import ScriptedStart, parse_script
 from autopilot.guidance.trajectory import Helix, PaperWaypointTrajectory, Trajectory
+from autopilot.hil.records import HilActuatorControls, SimFrame
 from autopilot.mission.items import MissionState
 from autopilot.mission.plan_file import parse_plan
+from autopilot.model.types import TrajectoryPoint
 from autopilot.model.vehicle import Airframe, load_airframe
 from sitl.experiments.flight import FRAME_RATE_HZ, FlightSpec, fly
 from sitl.experiments.paper import WRONG_PARAMS
@@ -44,7 +46,7 @@ from sitl.experiments.sweep import metrics as m
 from sitl.experiments.sweep.expand import RunConfig
 from sitl.experiments.sweep.spec import METRICS, TrajectoryDef, Value
 from sitl.physics.plant import Gust, PlantConfig, WindConfig
-from sitl.runner import FrameRecord, Runner, ScriptedCore
+from sitl.runner import FrameRecord, Runner
 
 STATUSES = ("ok", "diverged", "failed")
 FRAME_PERIOD_S = 1.0 / FRAME_RATE_HZ
@@ -154,6 +156,22 @@ def fly_trajectory(config: RunConfig, airframe: Airframe, params: dict[str, floa
                  math.nan, None)
 
 
+class _MissionAutopilot:
+    """The flight core with its scripted start called right before each step (as the autopilot's loop does);
+    :meth:`current_setpoint` is what the runner records as the setpoint."""
+
+    def __init__(self, core: AutopilotCore, hook: ScriptedStart) -> None:
+        self.core = core
+        self.hook = hook
+
+    def step(self, frame: SimFrame) -> HilActuatorControls:
+        self.hook(frame)
+        return self.core.step(frame)
+
+    def current_setpoint(self) -> TrajectoryPoint | None:
+        return self.core.current_setpoint()
+
+
 def fly_mission(config: RunConfig, airframe: Airframe, params: dict[str, float], wind: WindConfig) -> Flown:
     store = make_param_store()
     store.update(params)
@@ -180,7 +198,7 @@ def fly_mission(config: RunConfig, airframe: Airframe, params: dict[str, float],
 
     plant = PlantConfig(noise=config.noise_scale > 0.0, wind=wind)
     with Runner(airframe, plant, np.random.default_rng(config.seed), FRAME_RATE_HZ) as runner:
-        r = runner.run(ScriptedCore(core, hook), config.duration_s, on_frame=on_frame, stop=stop)
+        r = runner.run(_MissionAutopilot(core, hook), config.duration_s, on_frame=on_frame, stop=stop)
     complete = float(core.status().mission_state is MissionState.COMPLETE)
     return Flown(r.time_s, r.pos_ned_m, r.setpoint_pos_ned_m, r.commands, r.armed, complete,
                  np.asarray(est_err, dtype=float))
