@@ -110,6 +110,14 @@ def _grid_shape(n: int) -> tuple[int, int]:
     return -(-n // cols), cols
 
 
+def _log_if_wide(ax: plt.Axes, values: Sequence[np.ndarray]) -> None:
+    """A log y axis when the positive values span more than two decades (FL against adaptive, say)."""
+    v = np.concatenate([np.asarray(x, dtype=float) for x in values]) if values else np.array([])
+    v = v[np.isfinite(v)]
+    if v.size and np.all(v > 0.0) and v.max() > 100.0 * v.min():
+        ax.set_yscale("log")
+
+
 def plot_by_group(records: Sequence[Record], spec: SweepSpec, path: Path) -> Path:
     """Each metric per group: box plots of the ok runs, every run a dot."""
     axes_names = group_axes(spec)
@@ -125,6 +133,7 @@ def plot_by_group(records: Sequence[Record], spec: SweepSpec, path: Path) -> Pat
             for k, d in enumerate(data, start=1):
                 jitter = np.random.default_rng(k).uniform(-0.12, 0.12, d.size)
                 ax.plot(k + jitter, d, ".", ms=3, alpha=0.5)
+            _log_if_wide(ax, data)
         ax.set_xticks(range(1, len(labels) + 1), labels, rotation=15, fontsize=8)
         ax.set_title(metric, fontsize=9)
         ax.grid(True, alpha=0.3)
@@ -145,12 +154,15 @@ def plot_against(records: Sequence[Record], spec: SweepSpec, axis: str, path: Pa
     rows, cols = _grid_shape(len(spec.metrics))
     fig, axs = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
     for ax, metric in zip(axs.flat, spec.metrics, strict=False):
+        ys = []
         for g in labels:
             pts = [(float(r[axis]), _number(r[metric])) for r in records
                    if r["status"] == "ok" and group_label(r, axes_names) == g]
             if pts:
                 x, y = np.array(pts).T
                 ax.plot(x, y, ".", ms=4, alpha=0.7, label=g)
+                ys.append(y)
+        _log_if_wide(ax, ys)
         ax.set_xlabel(axis, fontsize=8)
         ax.set_title(metric, fontsize=9)
         ax.grid(True, alpha=0.3)
