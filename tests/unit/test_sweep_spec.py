@@ -76,7 +76,7 @@ def test_run_keys_are_stable_and_follow_every_input() -> None:
     ("[sweep]\nduration_s = 1.0\n[random]\ncontroller = {uniform = [0, 1]}", "use choice"),
     ("[sweep]\nduration_s = 1.0\n[base]\nwind_speed_m_s = -1.0", "base.wind_speed_m_s: must be finite and >= 0"),
     ("[sweep]\nduration_s = 1.0\n[base]\ntrajectory = 'loop'", "base.trajectory: unknown trajectory 'loop'"),
-    ("[sweep]\nduration_s = 1.0\n[base]\nestimator = 'ekf'", "base.estimator: unknown estimator 'ekf'"),
+    ("[sweep]\nduration_s = 1.0\n[base]\nestimator = 'kalman9'", "base.estimator: unknown estimator 'kalman9'"),
     ("[sweep]\nduration_s = 1.0\n[params]\nNOT_A_PARAM = 1", "params.NOT_A_PARAM: unknown parameter"),
     ("[sweep]\nduration_s = 1.0\n[params]\nMOT_IDLE = 0.9", "params.MOT_IDLE: parameter MOT_IDLE = 0.9 is out of"),
     ("[sweep]\nduration_s = 1.0\n[params]\nNOM_MASS = 0.1", "params.NOM_MASS: set by the axes"),

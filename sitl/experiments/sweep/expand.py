@@ -104,6 +104,9 @@ def draw_samples(spec: SweepSpec) -> list[dict[str, Value]]:
 
 def _params(spec: SweepSpec, estimator: str) -> tuple[tuple[str, float], ...]:
     est = dict(spec.estimator_values)
+    if (est and estimator not in est) or (not est and estimator != "truth"):
+        raise SweepSpecError(f"{spec.source}: estimator: unknown estimator {estimator!r}; this autopilot offers "
+                             f"{', '.join(est) or 'truth'}")
     extra = (("EST_SOURCE", est[estimator]),) if est else ()
     return tuple(sorted(spec.params + extra))
 

@@ -215,12 +215,21 @@ class _Ctx:
 
 
 def estimator_values() -> dict[str, float]:
-    """Estimator names -> EST_SOURCE values from the parameter's description ("0 truth, 1 ekf"); {} without it."""
+    """Estimator names -> EST_SOURCE values, from the parameter's description; {} without the parameter.
+
+    Each ``N words`` segment of the description (segments split at commas) names value N by its last word and
+    by all its words joined with ``_``, lower case: "0 ground truth, 1 EKF" gives truth and ground_truth -> 0,
+    ekf -> 1."""
     store = make_param_store()
     if ESTIMATOR_PARAM not in store:
         return {}
     desc = store.spec(ESTIMATOR_PARAM).description
-    return {m.group(2).lower(): float(m.group(1)) for m in re.finditer(r"(\d+)\s*[:=]?\s*([A-Za-z][\w-]*)", desc)}
+    out: dict[str, float] = {}
+    for m in re.finditer(r"(\d+)\s*[:=]?\s+([A-Za-z][^,;()]*)", desc):
+        words = m.group(2).lower().split()
+        for name in (words[-1], "_".join(words)):
+            out.setdefault(name, float(m.group(1)))
+    return out
 
 
 def check_axis_value(ctx: _Ctx, key: str, axis_name: str, v: Any, names: Mapping[str, Any]) -> Value:
