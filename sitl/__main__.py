@@ -7,6 +7,7 @@ Commands (the first argument; ``serve`` when it is omitted, so ``python -m sitl 
   landing with and without ground effect).
 - ``effects``: the bare plant's open-loop responses with each rotor aero effect on and off, as a figure.
 - ``paper``: the paper's experiments (:mod:`sitl.experiments.paper`).
+- ``sweep``: sweeps of in-process flights, serially or on Dask (:mod:`sitl.experiments.sweep`).
 
 A new command is one more entry in :data:`COMMANDS` (name -> help, options, run).
 
@@ -303,6 +304,18 @@ def run_paper(args: argparse.Namespace) -> int:
     return paper.run(args)
 
 
+def configure_sweep(p: argparse.ArgumentParser) -> None:
+    from sitl.experiments.sweep import driver
+
+    driver.add_arguments(p)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from sitl.experiments.sweep import driver
+
+    return driver.run(args)
+
+
 # ---- commands ---------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -321,6 +334,8 @@ COMMANDS: dict[str, Command] = {
                        configure_effects, run_effects),
     "paper": Command("run the paper's experiments in-process on the 6-DOF plant; write figures and metrics.json",
                      configure_paper, run_paper),
+    "sweep": Command("Monte-Carlo and parameter sweeps of in-process flights, serially or on Dask; write results.csv",
+                     configure_sweep, run_sweep),
 }
 DEFAULT_COMMAND = "serve"
 
