@@ -49,30 +49,45 @@ class BatteryEstimate:
     energy_used_j: float
 
 
+@dataclass(frozen=True, slots=True)
+class BatteryConfig:
+    """The battery parameters (``BAT_*``), pushed by the core when the parameters change."""
+
+    capacity_mah: float
+    n_cells: float
+    v_charged: float
+    """Cell voltage when full (V)."""
+    v_empty: float
+    """Cell voltage when empty (V)."""
+    prop_diam_m: float
+    efficiency: float
+    avionics_w: float
+
+    @classmethod
+    def from_params(cls, p: ParamStore) -> BatteryConfig:
+        return cls(p.get("BAT_CAPACITY"), p.get("BAT_N_CELLS"), p.get("BAT_V_CHARGED"), p.get("BAT_V_EMPTY"),
+                   p.get("BAT_PROP_DIAM"), p.get("BAT_EFF"), p.get("BAT_AVIONICS_W"))
+
+
 class BatteryModel:
     """Integrates the estimated electrical power over simulated time (see the module docstring)."""
 
-    def __init__(self, params: ParamStore) -> None:
-        self._params = params
-        self._version = -1
+    def __init__(self, config: BatteryConfig) -> None:
         self._energy_used_j = 0.0
         self._power_w = 0.0
         self._last: BatteryEstimate | None = None
-        self._sync()
+        self.configure(config)
         self._last = self._estimate(0.0)
 
-    def _sync(self) -> None:
-        p = self._params
-        if p.version == self._version:
-            return
-        self._version = p.version
-        radius = 0.5 * p.get("BAT_PROP_DIAM")
-        self._induced_k = 1.0 / (math.sqrt(2.0 * AIR_DENSITY_KG_M3 * math.pi * radius * radius) * p.get("BAT_EFF"))
-        self._cells = p.get("BAT_N_CELLS")
-        self._capacity_j = p.get("BAT_CAPACITY") * 1e-3 * 3600.0 * NOMINAL_CELL_V * self._cells
-        self._v_full = p.get("BAT_V_CHARGED")
-        self._v_empty = min(p.get("BAT_V_EMPTY"), self._v_full)
-        self._avionics_w = p.get("BAT_AVIONICS_W")
+    def configure(self, config: BatteryConfig) -> None:
+        """New parameters (the energy used so far is kept)."""
+        radius = 0.5 * config.prop_diam_m
+        self._induced_k = 1.0 / (math.sqrt(2.0 * AIR_DENSITY_KG_M3 * math.pi * radius * radius) * config.efficiency)
+        self._cells = config.n_cells
+        self._capacity_j = config.capacity_mah * 1e-3 * 3600.0 * NOMINAL_CELL_V * self._cells
+        self._v_full = config.v_charged
+        self._v_empty = min(config.v_empty, self._v_full)
+        self._avionics_w = config.avionics_w
 
     def reset(self) -> None:
         """A fresh battery (after a simulator reset)."""
@@ -95,7 +110,6 @@ class BatteryModel:
         The estimate itself is built only when :attr:`estimate` is read (telemetry reads it a few times a
         second, not per frame); it is the same record :meth:`update` would have returned.
         """
-        self._sync()
         power = self.power_w(thrusts_n)
         if dt_s > 0.0:
             self._energy_used_j += power * dt_s

@@ -2,28 +2,35 @@
 
 :class:`AutopilotCore` is what the autopilot process (``autopilot.shell``) and the in-process runner
 (``sitl.runner``) drive. It is pure: no sockets, clocks or threads; its time is the last frame's
-``time_usec`` (integer microseconds, converted to seconds once per step). Every command is a record of
-:mod:`autopilot.flight.commands` applied by :meth:`AutopilotCore.apply` (at the last frame's simulated time)
-and answered with a :class:`~autopilot.flight.modes.CommandResult` (MAV_RESULT, enum reason, text); the
-methods ``arm()``, ``takeoff()``, ... build the record and call it.
+``time_usec`` (integer microseconds, converted to seconds once per step). It is a thin composition: it owns
+the stages, pushes their typed configs and steps them; it decides nothing itself. Every command is a record of
+:mod:`autopilot.flight.commands` applied by :meth:`AutopilotCore.apply` (at the last frame's simulated time),
+which is the commander's (:class:`autopilot.flight.commander.Commander`, the mode machine and the one place
+that decides the mode), and answered with a :class:`~autopilot.flight.modes.CommandResult` (MAV_RESULT, enum
+reason, text); the methods ``arm()``, ``takeoff()``, ... build the record and call it.
 
-The core composes stages; per frame, :meth:`AutopilotCore.step` runs, in this order:
-  1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised
-     (disarmed, READY, every stage reset), mission and parameters kept, a StatusText event;
+Per frame, :meth:`AutopilotCore.step` runs, in this order:
+  1. a repeated frame (same ``time_usec``) gets the last reply again, nothing runs; reset detection (time going
+     backwards or ``FIELDS_RESET``): flight state re-initialised (disarmed, READY, every stage reset), mission
+     and parameters kept, a StatusText event;
   2. the sensor adapter (:func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`: wire units -> SI), then the
      estimator chosen by EST_SOURCE (:mod:`autopilot.estimation.base`), NED around the origin;
-  3. when ``ParamStore.version`` changed: typed configs pushed to the stages (guidance limits, sequencer, land
-     detector), enum parameters decoded (EST_SOURCE, WE_TYPE, link-loss actions);
-  4. pre-flight (:mod:`autopilot.flight.preflight`: GPS freshness, home), the land detector
-     (:mod:`autopilot.flight.land_detector`), auto-disarm;
-  5. the mode machine and the mission bridge (the sequencer, :mod:`autopilot.mission.sequencer`, says what to
-     fly; its DO items come back as command records through ``apply``);
-  6. guidance (:mod:`autopilot.guidance.planner`), which turns that into a trajectory, sampled at the current time;
+  3. when ``ParamStore.version`` changed: typed configs pushed to the stages (guidance limits, sequencer, commander,
+     land detector, battery), enum parameters decoded (EST_SOURCE, WE_TYPE, link-loss actions);
+  4. pre-flight (:mod:`autopilot.flight.preflight`: GPS freshness, home);
+  5. the commander (:meth:`~autopilot.flight.commander.Commander.step`): the land detector
+     (:mod:`autopilot.flight.land_detector`) and touchdown, auto-disarm, takeoff complete, and in MISSION mode
+     the mission bridge (:mod:`autopilot.flight.mission_bridge`: the sequencer says what to fly, guidance is
+     given each new target once, DO items come back as command records through ``apply``);
+  6. guidance (:mod:`autopilot.guidance.planner`), its trajectory sampled at the current time;
   7. the control chain (:class:`autopilot.flight.control_chain.ControlChain`: wind estimator, controller, mixer,
      saturation fed back), shared with the trajectory follower; idle motors armed on the ground, off disarmed;
   8. the battery (:mod:`autopilot.flight.battery`), integrated over the thrusts;
   9. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
      (all zero when disarmed), ``mode`` = 1 (custom mode enabled) | 128 when armed, ``flags`` = 1 (lockstep).
+
+The link-loss failsafes (:meth:`AutopilotCore.gcs_link_lost`, :meth:`AutopilotCore.offboard_link_lost`, called by
+the shell) are the commander's too; they act through its one failsafe hook.
 
 Home and origin: the origin of the NED frame is the first frame's position (the sim starts at home, on the
 ground); home is set at the first valid GPS (a HIL_GPS with fix_type >= 3 within the last second of simulated
@@ -51,9 +58,8 @@ MISSION_CURRENT immediately when it changes.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
 from autopilot.estimation.base import (
@@ -65,12 +71,12 @@ from autopilot.estimation.base import (
     make_estimator,
     origin_of,
 )
-from autopilot.flight.battery import BatteryModel
+from autopilot.flight.battery import BatteryConfig, BatteryModel
+from autopilot.flight.commander import Commander, CommanderConfig, CommanderStages
 from autopilot.flight.commands import (
     Arm,
     ChangeSpeed,
     Command,
-    CommandSource,
     Disarm,
     Hold,
     Land,
@@ -81,16 +87,16 @@ from autopilot.flight.commands import (
     SetCurrentItem,
     SetMode,
     SetOffboardTarget,
-    SetParam,
     StartMission,
     Takeoff,
 )
 from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.events import Event, EventLog, ModeChanged, StatusText
 from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
+from autopilot.flight.mission_bridge import MissionBridge
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.flight.preflight import Preflight
-from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
-from autopilot.guidance.trajectory import TrajectoryError
+from autopilot.guidance.planner import Guidance, GuidanceLimits
 from autopilot.hil.records import (
     FLAG_LOCKSTEP,
     MODE_FLAG_CUSTOM_MODE_ENABLED,
@@ -98,51 +104,15 @@ from autopilot.hil.records import (
     HilActuatorControls,
     SimFrame,
 )
-from autopilot.hil.sensor_adapter import TruthState, sensor_frame_from_sim
+from autopilot.hil.sensor_adapter import sensor_frame_from_sim
 from autopilot.mission.items import MissionItem
-from autopilot.mission.sequencer import (
-    Climb,
-    FlyLeg,
-    HoldHere,
-    MissionItemReached,
-    MissionSequencer,
-    NavTarget,
-    ReturnHome,
-    SequencerConfig,
-    SpeedChange,
-)
-from autopilot.mission.sequencer import Land as LandTarget
-from autopilot.model.frames import (
-    GeoPoint,
-    Quat,
-    Vec3,
-    euler_from_quat,
-    geodetic_from_ned,
-    ned_from_geodetic,
-)
+from autopilot.mission.sequencer import MissionItemReached, SequencerConfig
+from autopilot.model.frames import GeoPoint, Quat, Vec3, euler_from_quat
 from autopilot.model.params import ParamSpec, ParamStore
 from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleState
 from autopilot.model.vehicle import Airframe
 
 # ---- records the shell consumes ----------------------------------------------------------------
-
-@dataclass(frozen=True, slots=True)
-class StatusText:
-    """Broadcast STATUSTEXT(severity, text); severity is a :class:`~autopilot.flight.modes.MavSeverity`."""
-
-    severity: int
-    text: str
-
-
-@dataclass(frozen=True, slots=True)
-class ModeChanged:
-    """The flight mode changed (the shell sends a HEARTBEAT at once)."""
-
-    mode: FlightMode
-
-
-Event = MissionItemReached | StatusText | ModeChanged
-
 
 @dataclass(frozen=True, slots=True)
 class VehicleStatus:
@@ -213,19 +183,6 @@ PARAMS: tuple[ParamSpec, ...] = (
 )
 
 _WE_NAMES = {1: "drag", 2: "paper"}
-# Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
-_ON_GROUND = MavLandedState.ON_GROUND
-_MISSION_ACTIVE = MissionState.ACTIVE
-_MISSION_COMPLETE = MissionState.COMPLETE
-_MODE_MISSION = FlightMode.MISSION
-_MODE_TAKEOFF = FlightMode.TAKEOFF
-_DESCEND = Phase.DESCEND
-_FS_HOLD: type[Hold | Land | ReturnToLaunch] = Hold
-_OBL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {0: Hold, 1: Land, 2: ReturnToLaunch}
-"""COM_OBL_ACT (PX4): 0 hold, 1 land, 2 RTL."""
-_DLL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {1: Hold, 2: ReturnToLaunch, 3: Land}
-"""NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
-_FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
 _UNUSED_CONTROLS = (0.0,) * 12
 """HIL_ACTUATOR_CONTROLS.controls[4..15]."""
 
@@ -242,99 +199,64 @@ class AutopilotCore:
     def __init__(self, airframe: Airframe, params: ParamStore, controller: str = "fl") -> None:
         self.airframe = airframe
         self.params = params
-        self._controller_name = controller
         self._pre = Preflight()
         self._land = LandDetector(LandDetectorConfig.from_params(params))
         self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
         self._estimator: Estimator = TruthEstimator()
         self._estimator_source = EstimatorSource.TRUTH
         self._guidance = Guidance(GuidanceLimits.from_params(params))
-        self._sequencer = MissionSequencer((), SequencerConfig.from_params(params))
-        self._battery = BatteryModel(params)
+        self._events = EventLog()
+        self._bridge = MissionBridge(SequencerConfig.from_params(params), self._guidance, self._pre, self._events)
+        self._battery = BatteryModel(BatteryConfig.from_params(params))
+        stages = CommanderStages(self._pre, self._land, self._chain, self._guidance, self._bridge, self._events)
+        self._cmd = Commander(airframe, params, CommanderConfig.from_params(params), stages, controller)
         self._wind_type = 0
         self._params_version = -1
-        self._handlers: dict[type, Callable[[Any, float], CommandResult]] = {
-            Arm: self._do_arm, Disarm: self._do_disarm, Takeoff: self._do_takeoff, Land: self._do_land,
-            ReturnToLaunch: self._do_rtl, Hold: self._do_hold, SetMode: self._do_set_mode,
-            StartMission: self._do_start_mission, SetCurrentItem: self._do_set_current_item,
-            ChangeSpeed: self._do_change_speed, Reposition: self._do_reposition,
-            SetOffboardTarget: self._do_set_offboard_target, SetController: self._do_set_controller,
-            SetParam: self._do_set_param,
-        }
-        self._events: list[Event] = []
-        self._mode = FlightMode.READY
         self._init_flight_state()
         self._sync_params()
 
     # ---- state ----------------------------------------------------------------------------------
     def _init_flight_state(self) -> None:
         self._t_us: int | None = None
-        self._now_s = 0.0
-        self._pre.reset()
-        self._state: VehicleState | None = None
-        self._frame_truth: TruthState | None = None
-        """The last frame's ground truth (its geodetic position is converted only when asked for)."""
         self._last_reply: HilActuatorControls | None = None
-        self._armed = False
-        self._flying = False
-        self._has_flown = False
-        self._land.reset()
-        self._ground_since_s = 0.0
-        self._takeoff_target_down_m: float | None = None
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
-        self._offboard_target: OffboardTarget | None = None
-        self._planned_target_id: int | None = None
+        self._pre.reset()
+        self._land.reset()
+        self._cmd.reset()
+        self._bridge.replan()
         self._chain.reset()
         self._guidance.clear()
         self._guidance.reset_speeds()
         self._battery.reset()
 
     def _sync_params(self) -> None:
+        """Step 3 of the module docstring: typed configs pushed to the stages, enum parameters decoded."""
         p = self.params
         if p.version == self._params_version:
             return
         self._params_version = p.version
         self._guidance.set_limits(GuidanceLimits.from_params(p))
-        self._sequencer.config = SequencerConfig.from_params(p)
-        self._disarm_land_s = p.get("COM_DISARM_LAND")
-        self._disarm_preflight_s = p.get("COM_DISARM_PRFLT")
+        self._bridge.configure(SequencerConfig.from_params(p))
+        self._cmd.configure(CommanderConfig.from_params(p))
         self._land.configure(LandDetectorConfig.from_params(p))
-        self._obl_act = int(round(p.get("COM_OBL_ACT")))
-        self._dll_act = int(round(p.get("NAV_DLL_ACT")))
+        self._battery.configure(BatteryConfig.from_params(p))
         source = estimator_source(p)
         if source is not self._estimator_source:
             try:
                 self._estimator = make_estimator(source)
                 self._estimator_source = source
             except EstimatorError as exc:
-                self._text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
+                self._events.text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
             self._chain.set_wind_estimator(
                 make_wind_estimator(_WE_NAMES[we], p, self.airframe) if we in _WE_NAMES else None)
 
-    # ---- events ---------------------------------------------------------------------------------
-    def _emit(self, event: Event) -> None:
-        self._events.append(event)
-
-    def _text(self, severity: MavSeverity, text: str) -> None:
-        self._events.append(StatusText(int(severity), text))
-
     def pop_events(self) -> list[Event]:
         """Events since the last call, oldest first."""
-        events, self._events = self._events, []
-        return events
-
-    def _set_mode(self, mode: FlightMode) -> None:
-        if mode is self._mode:
-            return
-        if self._mode is FlightMode.MISSION and self._sequencer.state is MissionState.ACTIVE:
-            self._sequencer.pause()
-        self._mode = mode
-        self._planned_target_id = None
-        self._emit(ModeChanged(mode))
+        return self._events.pop()
 
     # ---- the step -------------------------------------------------------------------------------
     def step(self, frame: SimFrame) -> HilActuatorControls:
@@ -347,29 +269,33 @@ class AutopilotCore:
             self._reset("simulator reset" if frame.is_reset else "simulator time went backwards")
         dt_s = 0.0 if self._t_us is None else (t_us - self._t_us) * 1e-6
         self._t_us = t_us
-        self._now_s = t = t_us * 1e-6
+        cmd = self._cmd
+        cmd.now_s = t = t_us * 1e-6
         sensors = sensor_frame_from_sim(frame, reset)
-        if self._pre.origin is None:
-            self._pre.origin = origin_of(sensors)
-        state = self._estimator.update(sensors, self._pre.origin)
-        self._state = state
-        self._frame_truth = sensors.truth
+        pre = self._pre
+        if pre.origin is None:
+            pre.origin = origin_of(sensors)
+        state = self._estimator.update(sensors, pre.origin)
+        cmd.state = state
+        cmd.truth = sensors.truth
         if self.params.version != self._params_version:
             self._sync_params()
+        pre.update(t_us, sensors.gps)
+        if pre.home is None and pre.gps_ok and not cmd.armed:
+            cmd.set_home_here()
+            self._events.text(MavSeverity.INFO, "Home position set")
+        cmd.step(t, state)
+        commands = self._control(t, dt_s, state)
+        mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
+        reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
+        self._last_reply = reply
+        return reply
 
-        self._pre.update(t_us, sensors.gps)
-        if self._pre.home is None and self._gps_ok() and not self._armed:
-            self._set_home_here()
-            self._text(MavSeverity.INFO, "Home position set")
-
-        self._update_landed(t, state)
-        if self._armed:
-            if not self._flying:
-                self._auto_disarm(t)
-            self._run_mode(t, state)
-
+    def _control(self, t: float, dt_s: float, state: VehicleState) -> tuple[float, float, float, float]:
+        """Steps 6-8: guidance sampled, the control chain (idle on the ground, off disarmed), the battery."""
+        cmd = self._cmd
         commands: tuple[float, float, float, float]
-        if self._armed and self._flying and dt_s > 0.0:
+        if cmd.armed and cmd.flying and dt_s > 0.0:
             sp = self._guidance.sample(t, dt_s)
             if sp is None:
                 self._guidance.plan_hold(t, state)
@@ -377,11 +303,11 @@ class AutopilotCore:
             assert sp is not None
             # Adaptation learns the flight dynamics: on the ground the contact force, not the model, balances
             # the thrust, so alpha_hat would drift (the mass estimate grows while the motors spin up).
-            out = self._chain.step(state, sp, dt_s, adapt=not self._on_ground())
+            out = self._chain.step(state, sp, dt_s, adapt=not cmd.on_ground())
             self._setpoint = sp
             commands = out.commands
             thrusts: tuple[float, ...] = out.thrusts_n
-        elif self._armed:
+        elif cmd.armed:
             out = self._chain.idle()  # on the ground: motors at idle
             self._setpoint = None
             commands = out.commands
@@ -393,452 +319,21 @@ class AutopilotCore:
             thrusts = ()
         self._motor_commands = commands
         self._battery.integrate(thrusts, dt_s)
-        mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if self._armed else 0)
-        reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
-        self._last_reply = reply
-        return reply
+        return commands
 
     def _reset(self, why: str) -> None:
         """Simulator reset: flight state re-initialised (disarmed, READY); mission and parameters kept."""
         self._init_flight_state()
-        self._sequencer.set_items(self._sequencer.items)
-        self._set_mode(FlightMode.READY)
-        self._text(MavSeverity.WARNING, f"{why}: flight state re-initialised (disarmed)")
-
-    # ---- helpers --------------------------------------------------------------------------------
-    def _gps_ok(self) -> bool:
-        return self._pre.gps_ok
-
-    @property
-    def _frame_geo(self) -> tuple[float, float, float]:
-        """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
-        truth = self._frame_truth
-        return (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
-
-    def _set_home_here(self) -> None:
-        self._pre.set_home(*self._frame_geo)
-
-    def _alt_rel_m(self) -> float:
-        if self._state is None:
-            return 0.0
-        ref = self._pre.home_ned[2] if self._pre.home_ned is not None else 0.0
-        return ref - self._state.pos_ned_m[2]
-
-    def _on_ground(self) -> bool:
-        return self._land.landed is _ON_GROUND
-
-    def _arming_check(self) -> CommandReason:
-        """Why arming would be refused now (NONE: it would pass)."""
-        return self._pre.arming_check(self._state is not None, self._on_ground())
-
-    # ---- landed state ---------------------------------------------------------------------------
-    def _start_flying(self) -> None:
-        """Hand the motors to the controller (a takeoff from the ground, or a plan in the air)."""
-        if self._flying:
-            return
-        self._flying = True
-        self._has_flown = True
-        self._chain.restart()
-        self._land.start_flying(None if self._state is None else self._state.pos_ned_m[2])
-
-    def _note_climb_target(self, down_m: float | None) -> None:
-        """The height the current takeoff climbs to (landed state TAKEOFF until most of it is done)."""
-        self._land.note_climb_target(down_m)
-
-    def _update_landed(self, t: float, state: VehicleState) -> None:
-        descending = self._flying and self._armed and self._guidance.phase(t) is _DESCEND
-        sp = self._guidance.last_setpoint if self._armed and self._flying else None
-        if self._land.update(t, state, self._armed, self._flying, descending,
-                             None if sp is None else sp.pos_ned_m[2], self._chain.applied.thrust_n):
-            self._touchdown(t)
-
-    def _touchdown(self, t: float) -> None:
-        self._flying = False
-        self._land.touched_down()
-        self._ground_since_s = t
-        self._guidance.clear()
-        self._chain.controller.reset()
-        self._text(MavSeverity.INFO, "Landed")
-
-    def _auto_disarm(self, t: float) -> None:
-        if not self._armed or self._flying or not self._on_ground():
-            return
-        limit = self._disarm_land_s if self._has_flown else self._disarm_preflight_s
-        if limit >= 0.0 and t - self._ground_since_s >= limit:
-            self._disarm("Disarmed: landed" if self._has_flown else "Disarmed: no takeoff after arming")
-
-    def _disarm(self, text: str) -> None:
-        self._armed = False
-        self._flying = False
-        self._land.disarmed()
-        self._guidance.clear()
-        self._chain.controller.reset()
-        self._takeoff_target_down_m = None
-        if self._sequencer.state is MissionState.ACTIVE:
-            self._sequencer.pause()
-        self._set_mode(FlightMode.READY)
-        self._text(MavSeverity.INFO, text)
-
-    # ---- modes ----------------------------------------------------------------------------------
-    def _run_mode(self, t: float, state: VehicleState) -> None:
-        if not self._armed:
-            return
-        mode = self._mode
-        if mode is _MODE_MISSION:
-            self._run_mission(t, state)
-        elif mode is _MODE_TAKEOFF and self._takeoff_target_down_m is not None:
-            done = self._guidance.finished(t) and abs(state.pos_ned_m[2] - self._takeoff_target_down_m) \
-                <= self._sequencer.config.alt_radius_m
-            if done:
-                self._takeoff_target_down_m = None
-                self._set_mode(FlightMode.HOLD)  # keeps the plan: it ends in a hold at the top
-                self._text(MavSeverity.INFO, "Takeoff complete")
-
-    def _run_mission(self, t: float, state: VehicleState) -> None:
-        seq = self._sequencer
-        if seq.state is not _MISSION_ACTIVE:
-            return
-        assert self._pre.origin is not None and self._pre.home is not None
-        planned, target = self._planned_target_id, seq.target
-        flown = planned is not None and target is not None and target.target_id == planned \
-            and self._guidance.finished(t)
-        for ev in seq.update(t, state.pos_ned_m, self._on_ground(), self._pre.origin, self._pre.home, flown):
-            if isinstance(ev, MissionItemReached):
-                self._emit(ev)
-                self._text(MavSeverity.INFO, f"Reached mission item {ev.seq}")
-            elif isinstance(ev, SpeedChange):
-                self._apply_speed_change(ev, t)
-        if seq.state is _MISSION_COMPLETE:
-            self._text(MavSeverity.INFO, "Mission complete")
-        target = seq.target
-        if target is not None and target.target_id != self._planned_target_id:
-            self._planned_target_id = target.target_id
-            self._fly_target(t, state, target)
-
-    def _apply_speed_change(self, ev: SpeedChange, t: float) -> None:
-        result = self.apply(ChangeSpeed(ev.speed_m_s, ev.kind, CommandSource.MISSION), t)
-        self._text(MavSeverity.INFO, f"Mission item {ev.seq}: {result.text}")
-
-    def _plan(self, what: str, plan: Callable[[], None]) -> CommandResult:
-        """Run a guidance plan; a generator refusing its input (TrajectoryError) is reported, and the vehicle holds."""
-        try:
-            plan()
-        except TrajectoryError as exc:
-            self._text(MavSeverity.ERROR, f"{what}: cannot plan ({exc}): holding")
-            if self._state is not None and self._flying:
-                self._guidance.plan_hold(self._now_s, self._state)
-                self._set_mode(FlightMode.HOLD)
-            return CommandResult.failed(CommandReason.PLAN_FAILED, f"{what}: cannot plan: {exc}")
-        return CommandResult.ok()
-
-    def _fly_target(self, t: float, state: VehicleState, target: NavTarget) -> None:
-        self._plan(f"mission item {self._sequencer.current_seq}", lambda: self._fly_target_unchecked(t, state, target))
-
-    def _fly_target_unchecked(self, t: float, state: VehicleState, target: NavTarget) -> None:
-        g = self._guidance
-        assert self._pre.home_ned is not None
-        if isinstance(target, FlyLeg):
-            self._start_flying()
-            g.plan_leg(t, state, [w.pos_ned_m for w in target.waypoints], [w.yaw_rad for w in target.waypoints])
-        elif isinstance(target, Climb):
-            self._start_flying()
-            self._note_climb_target(target.down_m)
-            g.plan_climb(t, state, target.down_m, target.yaw_rad)
-        elif isinstance(target, LandTarget):
-            if self._flying:
-                g.plan_land(t, state, self._pre.home_ned[2], target.pos_ned_m, target.yaw_rad)
-        elif isinstance(target, ReturnHome):
-            if self._flying:
-                g.plan_rtl(t, state, self._pre.home_ned, self._sequencer.config.acc_radius_m)
-        elif isinstance(target, HoldHere) and self._flying and g.final_point() is None:
-            g.plan_hold(t, state)
-        elif isinstance(target, HoldHere) and self._flying:
-            fp = g.final_point()
-            if fp is not None and math.dist(fp.pos_ned_m, state.pos_ned_m) > self._sequencer.config.acc_radius_m:
-                g.plan_hold(t, state)
+        self._bridge.set_items(self._bridge.items)
+        self._cmd.set_mode(FlightMode.READY)
+        self._events.text(MavSeverity.WARNING, f"{why}: flight state re-initialised (disarmed)")
 
     # ---- commands (applied at the last frame's simulated time) ----------------------------------
     def apply(self, command: Command, t_s: float | None = None) -> CommandResult:
         """Apply one command record (:mod:`autopilot.flight.commands`) at simulated time ``t_s`` (None: the last
-        frame's time, which is what every caller passes). The one entry for every command source."""
-        handler = self._handlers.get(type(command))
-        if handler is None:
-            return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, f"command {command!r} not supported")
-        return handler(command, self._now_s if t_s is None else t_s)
+        frame's time, which is what every caller passes). The one entry for every command source: the commander."""
+        return self._cmd.apply(command, t_s)
 
-    def _no_frame(self) -> CommandResult | None:
-        if self._state is None:
-            return CommandResult.rejected(CommandReason.NO_FRAME, "no simulator data yet")
-        return None
-
-    def _do_arm(self, cmd: Arm, t_s: float) -> CommandResult:
-        if self._armed:
-            return CommandResult.ok(CommandReason.ALREADY_ARMED)
-        if (r := self._no_frame()) is not None:
-            return r
-        reason = self._arming_check()
-        if reason is CommandReason.NOT_LANDED:
-            return CommandResult.denied(reason, "arming denied: not landed")
-        if reason is not CommandReason.NONE:
-            return CommandResult.rejected(reason, f"arming refused: {reason.value}")
-        self._armed = True
-        self._flying = False
-        self._has_flown = False
-        self._ground_since_s = t_s
-        self._set_home_here()
-        self._guidance.clear()
-        self._chain.controller.reset()
-        self._text(MavSeverity.INFO, "Armed")
-        if self._mode is FlightMode.MISSION:
-            self._start_sequencer(None)
-        elif self._mode is not FlightMode.READY:
-            self._set_mode(FlightMode.READY)
-        return CommandResult.ok()
-
-    def _do_disarm(self, cmd: Disarm, t_s: float) -> CommandResult:
-        if not self._armed:
-            return CommandResult.ok(CommandReason.ALREADY_DISARMED)
-        if self._flying and not self._on_ground() and not cmd.force:
-            return CommandResult.denied(CommandReason.IN_AIR, "disarm denied: in the air (use force)")
-        self._disarm("Disarmed" if not cmd.force else "Disarmed by force")
-        return CommandResult.ok()
-
-    def _do_takeoff(self, cmd: Takeoff, t_s: float) -> CommandResult:
-        """An absolute target, so a repeated command does not stack; in the air it changes the altitude here."""
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed:
-            return CommandResult.denied(CommandReason.NOT_ARMED, "takeoff denied: not armed")
-        alt_rel_m = cmd.alt_rel_m
-        alt = self.params.get("MIS_TAKEOFF_ALT") if alt_rel_m is None or math.isnan(alt_rel_m) else alt_rel_m
-        if not (math.isfinite(alt) and 0.0 < alt <= self.params.spec("MIS_TAKEOFF_ALT").max):
-            return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
-                                        f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
-                                        f"{self.params.spec('MIS_TAKEOFF_ALT').max}]")
-        assert self._pre.home_ned is not None and self._state is not None
-        down = self._pre.home_ned[2] - alt
-        if self._mode is FlightMode.TAKEOFF and self._takeoff_target_down_m is not None \
-                and abs(self._takeoff_target_down_m - down) < 0.05:
-            return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
-        self._set_mode(FlightMode.TAKEOFF)
-        self._start_flying()
-        self._note_climb_target(down)
-        self._takeoff_target_down_m = down
-        state = self._state
-        result = self._plan("takeoff", lambda: self._guidance.plan_climb(t_s, state, down))
-        if result.accepted:
-            self._text(MavSeverity.INFO, f"Taking off to {alt:.1f} m")
-        return result
-
-    def _do_land(self, cmd: Land, t_s: float) -> CommandResult:
-        """Descend and land here (brakes first); on the ground: accepted, nothing to do."""
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed or not self._flying:
-            return CommandResult.ok(CommandReason.ALREADY_LANDED)
-        if self._mode is FlightMode.LAND:
-            return CommandResult.ok(CommandReason.ALREADY_LANDING)
-        assert self._state is not None and self._pre.home_ned is not None
-        self._set_mode(FlightMode.LAND)
-        state, ground = self._state, self._pre.home_ned[2]
-        result = self._plan("land", lambda: self._guidance.plan_land(t_s, state, ground))
-        if result.accepted:
-            self._text(MavSeverity.INFO, "Landing")
-        return result
-
-    def _do_rtl(self, cmd: ReturnToLaunch, t_s: float) -> CommandResult:
-        """Climb to RTL_RETURN_ALT (if lower), fly home, land. DENIED on the ground."""
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed or not self._flying:
-            return CommandResult.denied(CommandReason.ON_GROUND, "RTL denied: on the ground")
-        if self._mode is FlightMode.RTL:
-            return CommandResult.ok(CommandReason.ALREADY_RETURNING)
-        assert self._state is not None and self._pre.home_ned is not None
-        self._set_mode(FlightMode.RTL)
-        state, home, radius = self._state, self._pre.home_ned, self._sequencer.config.acc_radius_m
-        result = self._plan("RTL", lambda: self._guidance.plan_rtl(t_s, state, home, radius))
-        if result.accepted:
-            self._text(MavSeverity.INFO, "Returning to launch")
-        return result
-
-    def _do_hold(self, cmd: Hold, t_s: float) -> CommandResult:
-        """Hold the current position (brake smoothly); armed on the ground: HOLD mode, staying landed."""
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed:
-            return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed")
-        if self._mode is FlightMode.HOLD:
-            return CommandResult.ok(CommandReason.ALREADY_HOLDING)
-        assert self._state is not None
-        self._set_mode(FlightMode.HOLD)
-        self._takeoff_target_down_m = None
-        if self._flying:
-            self._guidance.plan_hold(t_s, self._state)
-        return CommandResult.ok()
-
-    def _do_set_mode(self, cmd: SetMode, t_s: float) -> CommandResult:
-        """Switch mode (DO_SET_MODE); each mode has the rules of its command."""
-        mode, src = cmd.mode, cmd.source
-        if mode is FlightMode.READY:
-            if self._armed and self._flying:
-                return CommandResult.denied(CommandReason.IN_AIR, "READY denied: in the air")
-            self._set_mode(FlightMode.READY)
-            return CommandResult.ok()
-        if mode is FlightMode.TAKEOFF:
-            if self._mode is FlightMode.TAKEOFF:
-                return CommandResult.ok(CommandReason.ALREADY_TAKING_OFF)
-            return self._do_takeoff(Takeoff(None, src), t_s)
-        if mode is FlightMode.HOLD:
-            return self._do_hold(Hold(src), t_s)
-        if mode is FlightMode.MISSION:
-            return self._do_start_mission(StartMission(None, src), t_s)
-        if mode is FlightMode.RTL:
-            return self._do_rtl(ReturnToLaunch(src), t_s)
-        if mode is FlightMode.LAND:
-            if not self._armed or not self._flying:
-                return CommandResult.denied(CommandReason.ON_GROUND, "LAND denied: on the ground")
-            return self._do_land(Land(src), t_s)
-        return self._start_offboard(t_s)
-
-    def _start_sequencer(self, first_seq: int | None) -> bool:
-        seq = self._sequencer
-        fresh = seq.state in (MissionState.NOT_STARTED, MissionState.COMPLETE) or first_seq is not None
-        if not seq.start(first_seq):
-            return False
-        if fresh:
-            self._guidance.reset_speeds()
-        self._planned_target_id = None
-        return True
-
-    def _do_start_mission(self, cmd: StartMission, t_s: float) -> CommandResult:
-        """Fly the mission (MISSION_START / mode MISSION): from ``first_seq`` if given, else resume where it was
-        (from item 0 after COMPLETE). Disarmed: MISSION mode is set and the mission starts on arming."""
-        seq, first_seq = self._sequencer, cmd.first_seq
-        if seq.total == 0:
-            return CommandResult.denied(CommandReason.NO_MISSION, "mission denied: no mission")
-        if first_seq is not None and not 0 <= first_seq < seq.total:
-            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
-                                        f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
-        if self._mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
-            return CommandResult.ok(CommandReason.MISSION_ALREADY_RUNNING)
-        if not self._armed:
-            if first_seq is not None:
-                seq.set_current(first_seq)
-            self._set_mode(FlightMode.MISSION)
-            return CommandResult.ok(CommandReason.MISSION_STARTS_WHEN_ARMED)
-        self._set_mode(FlightMode.MISSION)
-        self._start_sequencer(first_seq)
-        self._text(MavSeverity.INFO, f"Mission started at item {seq.current_seq}")
-        return CommandResult.ok()
-
-    def _do_reposition(self, cmd: Reposition, t_s: float) -> CommandResult:
-        """Fly to a point (DO_REPOSITION), then hold there (HOLD mode). NaN lat/lon: here; None/NaN alt: keep it."""
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed or not self._flying:
-            return CommandResult.denied(CommandReason.ON_GROUND, "reposition denied: on the ground (take off first)")
-        assert self._state is not None and self._pre.origin is not None
-        lat_deg, lon_deg, alt_amsl_m = cmd.lat_deg, cmd.lon_deg, cmd.alt_amsl_m
-        here_lat, here_lon, here_alt = geodetic_from_ned(self._pre.origin, self._state.pos_ned_m)
-        lat = here_lat if math.isnan(lat_deg) else lat_deg
-        lon = here_lon if math.isnan(lon_deg) else lon_deg
-        alt = here_alt if alt_amsl_m is None or math.isnan(alt_amsl_m) else alt_amsl_m
-        bad = CommandReason.INVALID_ARGUMENT
-        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
-            return CommandResult.denied(bad, f"reposition denied: latitude {lat_deg!r}")
-        if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
-            return CommandResult.denied(bad, f"reposition denied: longitude {lon_deg!r}")
-        if not math.isfinite(alt):
-            return CommandResult.denied(bad, f"reposition denied: altitude {alt_amsl_m!r}")
-        target = ned_from_geodetic(self._pre.origin, lat, lon, alt)
-        self._set_mode(FlightMode.HOLD)
-        self._takeoff_target_down_m = None
-        state = self._state
-        return self._plan("reposition", lambda: self._guidance.plan_leg(t_s, state, [target], name="reposition"))
-
-    def _do_set_offboard_target(self, cmd: SetOffboardTarget, t_s: float) -> CommandResult:
-        """A new offboard setpoint (also marks the stream live, which OFFBOARD mode needs)."""
-        target = cmd.target
-        for name, vec in (("pos_ned_m", target.pos_ned_m), ("vel_ned_m_s", target.vel_ned_m_s)):
-            if vec is not None and not all(math.isfinite(c) for c in vec):
-                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
-                                            f"offboard target {name} = {vec!r} is not finite")
-        for name, val in (("yaw_rad", target.yaw_rad), ("yaw_rate_rad_s", target.yaw_rate_rad_s)):
-            if val is not None and not math.isfinite(val):
-                return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
-                                            f"offboard target {name} = {val!r} is not finite")
-        self._offboard_target = target
-        if self._mode is FlightMode.OFFBOARD:
-            self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
-                                               target.yaw_rate_rad_s)
-        return CommandResult.ok()
-
-    def _start_offboard(self, t_s: float) -> CommandResult:
-        if (r := self._no_frame()) is not None:
-            return r
-        if not self._armed:
-            return CommandResult.denied(CommandReason.NOT_ARMED, "OFFBOARD denied: not armed")
-        target = self._offboard_target
-        if target is None:
-            return CommandResult.rejected(CommandReason.NO_OFFBOARD_STREAM,
-                                          "OFFBOARD refused: no offboard setpoint stream")
-        if self._mode is FlightMode.OFFBOARD:
-            return CommandResult.ok(CommandReason.ALREADY_OFFBOARD)
-        assert self._state is not None
-        self._set_mode(FlightMode.OFFBOARD)
-        self._takeoff_target_down_m = None
-        self._start_flying()
-        self._note_climb_target(None)
-        self._guidance.start_offboard(self._state)
-        self._guidance.set_offboard_target(target.pos_ned_m, target.vel_ned_m_s, target.yaw_rad,
-                                           target.yaw_rate_rad_s)
-        return CommandResult.ok()
-
-    def _do_set_current_item(self, cmd: SetCurrentItem, t_s: float) -> CommandResult:
-        """MISSION_SET_CURRENT: fly to ``seq`` next (at once when the mission is running)."""
-        if not self._sequencer.set_current(cmd.seq):
-            return CommandResult.denied(CommandReason.NO_SUCH_ITEM,
-                                        f"no mission item {cmd.seq} (mission has {self._sequencer.total})")
-        self._planned_target_id = None
-        return CommandResult.ok()
-
-    def _do_change_speed(self, cmd: ChangeSpeed, t_s: float) -> CommandResult:
-        """MAV_CMD_DO_CHANGE_SPEED (COMMAND_LONG/INT and the mission item alike): the ``kind`` speed; any value
-        <= 0 (-1) or NaN leaves it unchanged. Clipped to the parameter maxima. A command (not the mission's own
-        item) re-plans the current mission leg at the new speed."""
-        speed_m_s, kind = cmd.speed_m_s, cmd.kind
-        if not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
-            return CommandResult.ok(CommandReason.SPEED_UNCHANGED)
-        try:
-            now = self._guidance.set_speed(kind, speed_m_s)
-        except ValueError as exc:
-            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
-        if self._mode is FlightMode.MISSION and cmd.source is not CommandSource.MISSION:
-            self._sequencer.restart_target()
-            self._planned_target_id = None
-        return CommandResult.ok(text=f"{kind.value} speed {now:.2f} m/s")
-
-    def _do_set_controller(self, cmd: SetController, t_s: float) -> CommandResult:
-        """Select the controller by name (disarmed only)."""
-        if self._armed:
-            return CommandResult.denied(CommandReason.ARMED, "controller change denied: disarm first")
-        try:
-            controller = make_controller(cmd.name, self.params, self.airframe)
-        except ValueError as exc:
-            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
-        self._chain.set_controller(controller)
-        self._controller_name = cmd.name
-        return CommandResult.ok()
-
-    def _do_set_param(self, cmd: SetParam, t_s: float) -> CommandResult:
-        try:
-            self.params.set(cmd.name, cmd.value)
-        except ValueError as exc:
-            return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
-        return CommandResult.ok()
-
-    # ---- the commands as methods (each builds its record and goes through apply) ------------------
     def arm(self) -> CommandResult:
         return self.apply(Arm())
 
@@ -878,74 +373,57 @@ class AutopilotCore:
     def set_controller(self, name: str) -> CommandResult:
         return self.apply(SetController(name))
 
-    # ---- failsafes (issued as commands with source FAILSAFE) -------------------------------------
+    # ---- failsafes (the commander's; a parameter set since the last frame counts already) ----------
     def offboard_link_lost(self) -> None:
         """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
-        self._offboard_target = None
-        if self._mode is not FlightMode.OFFBOARD:
-            return
-        self._sync_params()  # a parameter set since the last frame counts already
-        self._text(MavSeverity.WARNING, "Offboard setpoints lost")
-        self._failsafe(_OBL_ACTIONS.get(self._obl_act, _FS_HOLD))
+        if self._cmd.mode is FlightMode.OFFBOARD:
+            self._sync_params()
+        self._cmd.offboard_link_lost()
 
     def gcs_link_lost(self) -> None:
         """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
-        self._sync_params()  # a parameter set since the last frame counts already
-        action = _DLL_ACTIONS.get(self._dll_act)
-        if action is None or not (self._armed and self._flying):
-            return
-        self._text(MavSeverity.WARNING, "GCS link lost")
-        self._failsafe(action)
-
-    def _failsafe(self, action: type[Hold | Land | ReturnToLaunch]) -> None:
-        if not (self._armed and self._flying):
-            if self._mode is FlightMode.OFFBOARD:
-                self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
-            return
-        result = self.apply(action(CommandSource.FAILSAFE))
-        if not result.accepted:
-            self.apply(Hold(CommandSource.FAILSAFE))
-        self._text(MavSeverity.WARNING, f"Failsafe: {_FS_NAMES[action]}")
+        self._sync_params()
+        self._cmd.gcs_link_lost()
 
     # ---- mission management ---------------------------------------------------------------------
     @property
     def mission_items(self) -> tuple[MissionItem, ...]:
         """The mission as uploaded (for MISSION_REQUEST_LIST downloads)."""
-        return self._sequencer.items
+        return self._bridge.items
 
     def set_mission(self, items: Sequence[MissionItem]) -> None:
         """Replace the mission (validated items numbered 0..n-1): NOT_STARTED at item 0. Flying it: HOLD."""
-        flying_mission = self._mode is FlightMode.MISSION and self._armed and self._flying
-        self._sequencer.set_items(items)
-        self._planned_target_id = None
+        cmd = self._cmd
+        flying_mission = cmd.mode is FlightMode.MISSION and cmd.armed and cmd.flying
+        self._bridge.set_items(items)
         if flying_mission:
             self.hold()
-            self._text(MavSeverity.WARNING, "Mission replaced in flight: holding")
-        elif self._mode is FlightMode.MISSION and self._armed and not items:
-            self._set_mode(FlightMode.READY)
+            self._events.text(MavSeverity.WARNING, "Mission replaced in flight: holding")
+        elif cmd.mode is FlightMode.MISSION and cmd.armed and not items:
+            cmd.set_mode(FlightMode.READY)
 
     def clear_mission(self) -> None:
         """MISSION_CLEAR_ALL: no mission; MISSION mode is left (HOLD in the air, READY on the ground)."""
-        self._sequencer.clear()
-        self._planned_target_id = None
-        if self._mode is FlightMode.MISSION:
-            if self._armed and self._flying:
+        cmd = self._cmd
+        self._bridge.clear()
+        if cmd.mode is FlightMode.MISSION:
+            if cmd.armed and cmd.flying:
                 self.hold()
             else:
-                self._set_mode(FlightMode.READY)
+                cmd.set_mode(FlightMode.READY)
 
     # ---- telemetry ------------------------------------------------------------------------------
     @property
     def mode(self) -> FlightMode:
-        return self._mode
+        return self._cmd.mode
 
     @property
     def armed(self) -> bool:
-        return self._armed
+        return self._cmd.armed
 
     @property
     def controller_name(self) -> str:
-        return self._controller_name
+        return self._cmd.controller_name
 
     @property
     def origin(self) -> GeoPoint | None:
@@ -954,7 +432,7 @@ class AutopilotCore:
 
     @property
     def state(self) -> VehicleState | None:
-        return self._state
+        return self._cmd.state
 
     def current_setpoint(self) -> TrajectoryPoint | None:
         """The guidance setpoint of the last frame (None on the ground or disarmed); cheaper than status()."""
@@ -962,52 +440,38 @@ class AutopilotCore:
 
     def status(self) -> VehicleStatus:
         """A snapshot after the last step (see :class:`VehicleStatus`)."""
-        st = self._state
+        cmd, pre = self._cmd, self._pre
+        st = cmd.state
         pos = st.pos_ned_m if st is not None else ZERO3
-        vel = st.vel_ned_m_s if st is not None else ZERO3
         q = st.q_ned_frd if st is not None else (1.0, 0.0, 0.0, 0.0)
-        rate = st.rate_frd_rad_s if st is not None else ZERO3
-        lat, lon, alt = self._frame_geo
-        yaw = euler_from_quat(q)[2]
-        why = CommandReason.ALREADY_ARMED if self._armed else self._arming_check()
-        ok, reason = why is CommandReason.NONE, "" if why is CommandReason.NONE else why.value
+        truth = cmd.truth
+        lat, lon, alt = (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
+        why = CommandReason.ALREADY_ARMED if cmd.armed else cmd.arming_check()
         bat = self._battery.estimate
-        seq = self._sequencer
+        seq = self._bridge.sequencer
         sp = self._setpoint
-        err = math.dist(sp.pos_ned_m, pos) if sp is not None else 0.0
         return VehicleStatus(
-            time_usec=self._t_us or 0,
-            mode=self._mode,
-            armed=self._armed,
-            landed_state=self._land.landed,
-            pos_ned_m=pos,
-            vel_ned_m_s=vel,
-            q_ned_frd=q,
-            rate_frd_rad_s=rate,
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_amsl_m=alt,
-            alt_rel_m=self._alt_rel_m(),
-            heading_rad=yaw % (2.0 * math.pi),
-            home=self._pre.home,
-            home_ned_m=self._pre.home_ned,
-            gps_ok=self._gps_ok(),
-            gps_fix_type=self._pre.gps_fix_type,
-            gps_satellites=self._pre.gps_satellites,
-            mission_seq=seq.current_seq,
-            mission_total=seq.total,
-            mission_state=seq.state,
-            arming_ok=ok,
-            arming_reason=reason,
-            battery_voltage_v=bat.voltage_v,
-            battery_remaining_pct=bat.remaining_pct,
-            battery_current_a=bat.current_a,
-            motor_commands=self._motor_commands,
-            setpoint=sp,
-            tracking_error_m=err,
-            controller=self._controller_name,
-            offboard_stream_live=self._offboard_target is not None,
+            time_usec=self._t_us or 0, mode=cmd.mode, armed=cmd.armed, landed_state=self._land.landed,
+            pos_ned_m=pos, vel_ned_m_s=st.vel_ned_m_s if st is not None else ZERO3, q_ned_frd=q,
+            rate_frd_rad_s=st.rate_frd_rad_s if st is not None else ZERO3,
+            lat_deg=lat, lon_deg=lon, alt_amsl_m=alt, alt_rel_m=self._alt_rel_m(),
+            heading_rad=euler_from_quat(q)[2] % (2.0 * math.pi),
+            home=pre.home, home_ned_m=pre.home_ned, gps_ok=pre.gps_ok, gps_fix_type=pre.gps_fix_type,
+            gps_satellites=pre.gps_satellites,
+            mission_seq=seq.current_seq, mission_total=seq.total, mission_state=seq.state,
+            arming_ok=why is CommandReason.NONE, arming_reason="" if why is CommandReason.NONE else why.value,
+            battery_voltage_v=bat.voltage_v, battery_remaining_pct=bat.remaining_pct,
+            battery_current_a=bat.current_a, motor_commands=self._motor_commands, setpoint=sp,
+            tracking_error_m=math.dist(sp.pos_ned_m, pos) if sp is not None else 0.0,
+            controller=cmd.controller_name, offboard_stream_live=cmd.offboard_target is not None,
         )
+
+    def _alt_rel_m(self) -> float:
+        state = self._cmd.state
+        if state is None:
+            return 0.0
+        ref = self._pre.home_ned[2] if self._pre.home_ned is not None else 0.0
+        return ref - state.pos_ned_m[2]
 
 
 __all__ = [

@@ -19,10 +19,6 @@ EXCEPTIONS: dict[str, str] = {
     # permanent: the hand-unrolled RK4 stages of the rigid-body dynamics (code generated once, flat for speed)
     "sitl/physics/dynamics.py::_build": "hand-unrolled RK4 stages",
     "sitl/physics/dynamics.py::rk4_step": "hand-unrolled RK4 stages",
-    # temporary (A1, not finished by its deadline): the core's command handlers and mode machine still live in
-    # the class (land detector, pre-flight, control chain and estimator are stages already); next: a
-    # commander and the mission bridge out of it
-    "autopilot/flight/core.py::AutopilotCore": "A1: commander and mission bridge still inside",
 }
 
 
