@@ -1,0 +1,45 @@
+"""The commander's and the battery's typed configs: decoded once from the parameters, pushed on change."""
+
+from __future__ import annotations
+
+import pytest
+
+from autopilot.flight.battery import BatteryConfig, BatteryModel
+from autopilot.flight.commander import CommanderConfig
+from autopilot.flight.commands import Hold, Land, ReturnToLaunch
+from autopilot.flight.param_table import make_param_store
+
+
+@pytest.mark.parametrize(("value", "action"), [(0, None), (1, Hold), (2, ReturnToLaunch), (3, Land)])
+def test_nav_dll_act_decoded_into_the_record_it_issues(value: int, action: type | None) -> None:
+    p = make_param_store()
+    p.set("NAV_DLL_ACT", value)
+    assert CommanderConfig.from_params(p).gcs_loss_action is action
+
+
+@pytest.mark.parametrize(("value", "action"), [(0, Hold), (1, Land), (2, ReturnToLaunch)])
+def test_com_obl_act_decoded_into_the_record_it_issues(value: int, action: type) -> None:
+    p = make_param_store()
+    p.set("COM_OBL_ACT", value)
+    assert CommanderConfig.from_params(p).offboard_loss_action is action
+
+
+def test_auto_disarm_times_from_the_parameters() -> None:
+    p = make_param_store()
+    p.set("COM_DISARM_LAND", 3.5)
+    p.set("COM_DISARM_PRFLT", -1.0)
+    config = CommanderConfig.from_params(p)
+    assert (config.disarm_land_s, config.disarm_preflight_s) == (3.5, -1.0)
+
+
+def test_battery_config_pushed_changes_the_estimate_and_keeps_the_energy_used() -> None:
+    p = make_param_store()
+    battery = BatteryModel(BatteryConfig.from_params(p))
+    battery.integrate((0.3, 0.3, 0.3, 0.3), 60.0)
+    before = battery.estimate
+    p.set("BAT_CAPACITY", 2.0 * p.get("BAT_CAPACITY"))
+    battery.configure(BatteryConfig.from_params(p))
+    battery.integrate((0.3, 0.3, 0.3, 0.3), 0.0)
+    after = battery.estimate
+    assert after.energy_used_j == before.energy_used_j > 0.0
+    assert 100.0 - after.remaining_pct == pytest.approx(0.5 * (100.0 - before.remaining_pct))
