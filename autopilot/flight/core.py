@@ -10,9 +10,11 @@ that decides the mode), and answered with a :class:`~autopilot.flight.modes.Comm
 reason, text); the methods ``arm()``, ``takeoff()``, ... build the record and call it.
 
 Per frame, :meth:`AutopilotCore.step` runs, in this order:
-  1. a repeated frame (same ``time_usec``) gets the last reply again, nothing runs; reset detection (time going
-     backwards or ``FIELDS_RESET``): flight state re-initialised (disarmed, READY, every stage reset), mission
-     and parameters kept, a StatusText event;
+  1. reset detection (time going backwards or ``FIELDS_RESET``): flight state re-initialised (disarmed, READY,
+     every stage reset), mission and parameters kept, a StatusText event. Every frame stepped is a new one: a
+     repeated frame (same ``time_usec``) is answered by the lockstep protocol
+     (:class:`autopilot.hil.lockstep.AutopilotSide`, used by the sim link and the runner) with the previous
+     reply's bytes, and never reaches the core;
   2. the sensor adapter (:func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`: wire units -> SI), then the
      estimator chosen by EST_SOURCE (:mod:`autopilot.estimation.base`), NED around the origin;
   3. when ``ParamStore.version`` changed: typed configs pushed to the stages (guidance limits, sequencer, commander,
@@ -218,7 +220,6 @@ class AutopilotCore:
     # ---- state ----------------------------------------------------------------------------------
     def _init_flight_state(self) -> None:
         self._t_us: int | None = None
-        self._last_reply: HilActuatorControls | None = None
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
         self._pre.reset()
@@ -262,8 +263,6 @@ class AutopilotCore:
     def step(self, frame: SimFrame) -> HilActuatorControls:
         """Run the flight stack for one frame; returns the HIL_ACTUATOR_CONTROLS reply (see the module doc)."""
         t_us = frame.time_usec
-        if t_us == self._t_us and self._last_reply is not None:
-            return self._last_reply  # a repeated frame (a reset frame too): the same answer, no control run
         reset = self._t_us is not None and (frame.is_reset or t_us < self._t_us)
         if reset:
             self._reset("simulator reset" if frame.is_reset else "simulator time went backwards")
@@ -287,9 +286,7 @@ class AutopilotCore:
         cmd.step(t, state)
         commands = self._control(t, dt_s, state)
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
-        reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
-        self._last_reply = reply
-        return reply
+        return HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
 
     def _control(self, t: float, dt_s: float, state: VehicleState) -> tuple[float, float, float, float]:
         """Steps 6-8: guidance sampled, the control chain (idle on the ground, off disarmed), the battery."""

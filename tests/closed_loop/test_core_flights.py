@@ -13,7 +13,8 @@ import pytest
 from autopilot.flight.core import AutopilotCore, Event, MissionItemReached, ModeChanged, StatusText, VehicleStatus
 from autopilot.flight.modes import FlightMode, MavLandedState, MavResult
 from autopilot.flight.param_table import make_param_store
-from autopilot.hil.records import SimFrame
+from autopilot.hil.lockstep import AutopilotSide, FrameKind
+from autopilot.hil.records import HilActuatorControls, SimFrame
 from autopilot.mission.items import MavCmd, MavFrame, MissionItem, MissionState, deg_to_e7
 from autopilot.model.frames import DEFAULT_HOME, geodetic_from_ned
 from autopilot.model.params import ParamStore
@@ -261,8 +262,13 @@ def test_simulator_reset_reinitialises_flight_state_and_keeps_mission(airframe: 
     assert f.core.status().armed and f.core.status().landed_state is not MavLandedState.ON_GROUND
     f.plant.reset()
     reset_frame = build_frame(f.plant.state, f.plant.sensors(), HOME, True)
+    side = AutopilotSide(1, 1)  # the lockstep protocol (sim link, runner): a repeat never reaches the core
+    side.receive(reset_frame.time_usec + 4_000_000, False)  # the flight before the reset
+    side.answer(HilActuatorControls(0, (0.0,) * 16, 0, 0))
+    assert side.receive(reset_frame.time_usec, True) is FrameKind.RESET
     reply = f.core.step(reset_frame)
-    assert f.core.step(reset_frame) is reply  # a repeated (reset) frame: the same reply, no second reset
+    side.answer(reply)
+    assert side.receive(reset_frame.time_usec, True) is FrameKind.REPEAT  # a repeated (reset) frame: no second reset
     f.plant.step(reply.controls[:4], reply.armed, FRAME_USEC)
     f.events += [(0.0, e) for e in f.core.pop_events()]
     assert sum("reset" in t for t in f.texts()) == 1
