@@ -22,10 +22,6 @@ EXCEPTIONS: dict[str, str] = {
     # the closure factory of the aero path's derivative (flat, constants bound once, for speed); the
     # derivative inside it is under the limit
     "sitl/physics/aero.py::build_aero": "closure factory of the aero derivative",
-    # temporary (A1, not finished by its deadline): the core's command handlers and mode machine still live in
-    # the class (land detector, pre-flight, control chain and estimator are stages already); next: a
-    # commander and the mission bridge out of it
-    "autopilot/flight/core.py::AutopilotCore": "A1: commander and mission bridge still inside",
 }
 
 
