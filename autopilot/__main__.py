@@ -35,6 +35,7 @@ from autopilot.cli_args import int_in, positive
 if TYPE_CHECKING:
     from autopilot.flight.core import AutopilotCore
     from autopilot.flight.script import ScriptedStart
+    from autopilot.shell.storage import VehicleStorage
 
 PROG = "python -m autopilot"
 log = logging.getLogger("autopilot")
@@ -130,7 +131,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--airframe", type=Path, default=None, metavar="FILE",
                    help="airframe TOML (the nominal model; default: the paper's quad_x_paper)")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameter file: loaded at start if it exists, rewritten (atomically) on every PARAM_SET")
+                   help="parameter file: loaded at start if it exists, rewritten (atomically) on every PARAM_SET "
+                        "(default with --storage: DIR/params.params); without --storage, uploaded missions are "
+                        "kept beside it as STEM.mission.json")
+    p.add_argument("--storage", type=Path, default=None, metavar="DIR",
+                   help="this vehicle's storage: parameters (params.params, unless --params) and uploaded "
+                        "missions (mission.json), kept across restarts; created if missing (default: none, "
+                        "unless --params)")
     p.add_argument("--mission", type=Path, default=None, metavar="FILE",
                    help="load this mission at start (QGC WPL 110 .waypoints; every line is an item)")
     p.add_argument("--script", type=Path, default=None, metavar="FILE",
@@ -204,6 +211,7 @@ def run(args: argparse.Namespace) -> int:
         airframe = load_airframe(args.airframe)
     except AirframeError as exc:
         raise UsageError(f"argument --airframe: {exc}") from None
+    storage, args.params = _storage(args.storage, args.params)
     store = make_param_store()
     if args.params is not None and args.params.exists():
         try:
@@ -235,6 +243,7 @@ def run(args: argparse.Namespace) -> int:
             args.gcs_port if args.gcs_port is not None else GCS_SERVER_PORT_BASE + GCS_SERVER_PORT_STEP * n),
         serial=args.serial,
         params_path=args.params,
+        storage=storage,
         stall_timeout_s=args.stall_timeout,
     )
     if args.pin_cpu is not None:
@@ -280,6 +289,22 @@ def run(args: argparse.Namespace) -> int:
                  s.frames, s.repeats, s.resets, s.core_errors, cpu_s, per_frame_us,
                  shell.dispatcher.commands_acked, t.messages, t.bad_data, t.unknown, t.foreign, t.signing_rejected)
     return 0
+
+
+def _storage(directory: Path | None, params: Path | None) -> tuple[VehicleStorage | None, Path | None]:
+    """The vehicle's storage and parameter file from ``--storage`` and ``--params`` (see their help)."""
+    from autopilot.shell.storage import PARAMS_FILE_NAME, VehicleStorage
+
+    if directory is None:
+        return (None if params is None else VehicleStorage.beside_params(params)), params
+    if directory.exists() and not directory.is_dir():
+        raise UsageError(f"argument --storage: {directory} exists and is not a directory")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"argument --storage: cannot create {directory}: {exc.strerror or exc}") from None
+    log.info("storage: %s", directory)
+    return VehicleStorage(directory), params if params is not None else directory / PARAMS_FILE_NAME
 
 
 def _scripted_start(core: AutopilotCore, mission: Path | None, script: Path | None) -> ScriptedStart:

@@ -158,6 +158,70 @@ def free_port_base(count: int = 1, stride: int = 1, attempts: int = 100) -> int:
     raise OSError(f"no {count} free UDP ports {stride} apart on 127.0.0.1")
 
 
+def _udp_inodes_by_port() -> dict[int, set[str]]:
+    """Local UDP port -> socket inodes bound to it (Linux ``/proc/net/udp``, ``udp6``); {} without /proc."""
+    ports: dict[int, set[str]] = {}
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            fields = row.split()
+            if len(fields) > 9:
+                ports.setdefault(int(fields[1].rsplit(":", 1)[1], 16), set()).add(fields[9])
+    return ports
+
+
+def _socket_inodes(pid: int) -> set[str] | None:
+    """The socket inodes process ``pid`` holds (``/proc/PID/fd``); None when that cannot be read."""
+    try:
+        fds = os.listdir(f"/proc/{pid}/fd")
+    except OSError:
+        return None
+    inodes = set()
+    for fd in fds:
+        with contextlib.suppress(OSError):
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    return inodes
+
+
+def holds_udp_port(pid: int, port: int) -> bool | None:
+    """True if process ``pid`` has a socket bound to UDP ``port``; None if this cannot be known (no /proc)."""
+    inodes = _socket_inodes(pid)
+    if inodes is None or not Path("/proc/net/udp").exists():
+        return None
+    return bool(inodes & _udp_inodes_by_port().get(port, set()))
+
+
+def udp_port_holder(port: int) -> str:
+    """Who holds UDP ``port`` on this machine, as text for an error message ("" if unknown)."""
+    inodes = _udp_inodes_by_port().get(port)
+    if not inodes:
+        return ""
+    with contextlib.suppress(OSError):
+        for entry in os.listdir("/proc"):
+            if entry.isdigit() and (_socket_inodes(int(entry)) or set()) & inodes:
+                with contextlib.suppress(OSError):
+                    cmd = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+                    return f" by pid {entry} ({cmd.strip()[:80]})"
+                return f" by pid {entry}"
+    return ""
+
+
+def check_port_free(port: int, what: str) -> None:
+    """LaunchError naming ``port`` (and, on Linux, the process holding it) if UDP ``port`` cannot be bound."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise LaunchError(f"UDP port {port} ({what}) is already in use{udp_port_holder(port)}: {exc.strerror}; "
+                              "stop the other stack, or choose other ports (--instance, --sim-port, "
+                              "--gcs-port)") from None
+
+
 def _die_with_parent() -> None:
     """In the child, before exec: SIGTERM when the launcher dies (Linux), so no process is left behind."""
     with contextlib.suppress(Exception):
@@ -196,8 +260,17 @@ class Stack:
         self.children.append(child)
         return child
 
+    def check_ports(self) -> None:
+        """LaunchError at once, naming the port, when a port a child must bind is taken (another stack)."""
+        for i in range(self.config.instances):
+            p = self.config.ports(i)
+            check_port_free(p.sim_port, f"instance {i}'s sim")
+            check_port_free(p.gcs_port, f"instance {i}'s autopilot server")
+
     def start(self) -> None:
-        """Start every sim, then every autopilot (the autopilot talks first, so its sim must be listening)."""
+        """Check the ports, then start every sim, then every autopilot (the autopilot talks first, so its sim
+        must be listening)."""
+        self.check_ports()
         for i in range(self.config.instances):
             self._spawn("sitl", i, self.config.sitl_command(i))
         for i in range(self.config.instances):
@@ -220,26 +293,54 @@ class Stack:
         where = f"\n--- last lines of {child.log_path} ---\n{tail}" if tail else ""
         return f"{child.label} died ({how}){where}"
 
+    def child(self, name: str, instance: int) -> Child:
+        return next(c for c in self.children if c.name == name and c.instance == instance)
+
+    def _check_alive(self) -> None:
+        child = self.dead()
+        if child is not None:
+            raise LaunchError(self.death_report(child))
+
+    def _wait_bound(self, child: Child, port: int, deadline: float) -> None:
+        """Until ``child`` itself holds UDP ``port`` (so whatever answers there is ours); LaunchError if a child
+        dies first or the deadline passes. Without /proc (not Linux) this check is skipped."""
+        while True:
+            self._check_alive()
+            held = holds_udp_port(child.process.pid, port)
+            if held is None or held:
+                return
+            if time.monotonic() > deadline:
+                raise LaunchError(f"{child.label} has not bound UDP port {port} within "
+                                  f"{self.config.ready_timeout_s:g} s{self._held_by(port)}")
+            time.sleep(0.02)
+
+    @staticmethod
+    def _held_by(port: int) -> str:
+        holder = udp_port_holder(port)
+        return f" (the port is held{holder})" if holder else ""
+
     def wait_ready(self) -> None:
-        """Wait until every vehicle's HEARTBEAT (system id i+1) arrives on its server port; LaunchError if a
+        """Wait until every vehicle is up and is ours: its sim and autopilot children hold their own ports, and
+        the HEARTBEAT of system id i+1 arrives on the server port the autopilot child holds. LaunchError if a
         process dies first or ``ready_timeout_s`` passes."""
         deadline = time.monotonic() + self.config.ready_timeout_s
         for i in range(self.config.instances):
             ports = self.config.ports(i)
+            self._wait_bound(self.child("sitl", i), ports.sim_port, deadline)
+            self._wait_bound(self.child("autopilot", i), ports.gcs_port, deadline)
             with VehicleClient(ports.gcs_url, sysid=ports.sysid) as probe:
                 while True:
-                    child = self.dead()
-                    if child is not None:
-                        raise LaunchError(self.death_report(child))
+                    self._check_alive()
                     remaining = deadline - time.monotonic()
                     if remaining <= 0:
                         raise LaunchError(f"vehicle {ports.sysid} (instance {i}) sent no heartbeat on "
                                           f"{ports.gcs_url} within {self.config.ready_timeout_s:g} s")
                     try:
                         probe.connect(min(0.5, remaining))
-                        break
                     except LinkError:
                         continue
+                    self._check_alive()  # the heartbeat came from the port our autopilot holds, if it still runs
+                    break
 
     def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int | None]:
         """SIGTERM every process (autopilots first), wait up to ``timeout_s``, then SIGKILL what is left.

@@ -13,14 +13,12 @@ parameter tables). Saving writes a temporary file in the same directory, flushes
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from autopilot.model.params import ParamError, ParamStore
+from autopilot.shell.storage import atomic_write
 
 log = logging.getLogger(__name__)
 
@@ -85,28 +83,5 @@ def format_params(store: ParamStore, sysid: int, compid: int) -> str:
 
 
 def save_params(path: str | Path, store: ParamStore, sysid: int = 1, compid: int = 1) -> None:
-    """Write every parameter to ``path`` atomically (temporary file + fsync + os.replace). Raises OSError."""
-    p = Path(path)
-    directory = p.parent if str(p.parent) else Path(".")
-    text = format_params(store, sysid, compid)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    try:  # make the rename itself durable
-        dfd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dfd)
-    except OSError:
-        pass
-    finally:
-        os.close(dfd)
+    """Write every parameter to ``path`` atomically (:func:`autopilot.shell.storage.atomic_write`). OSError."""
+    atomic_write(Path(path), format_params(store, sysid, compid))

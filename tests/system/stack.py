@@ -112,6 +112,7 @@ class Stack:
         self.sim_port = 0
         self.gcs_port = 0
         self._sim_runs = 0
+        self._autopilot_runs = 0
         self.sim_log = self.workdir / "sitl-0.log"
         self.autopilot_log = self.workdir / "autopilot.log"
 
@@ -136,14 +137,18 @@ class Stack:
         m = wait_for_log(self.sim_log, _SIM_PORT_RE, self.start_timeout_s, self.sim)
         self.sim_port = int(m.group(1))
 
-    def start_autopilot(self) -> None:
-        cmd = [PYTHON, "-m", "autopilot", "--sim", f"127.0.0.1:{self.sim_port}", "--gcs-port", "0",
+    def start_autopilot(self, gcs_port: int = 0) -> None:
+        """Start (or restart) the autopilot; ``gcs_port`` (a restart: the old port) else any free port."""
+        cmd = [PYTHON, "-m", "autopilot", "--sim", f"127.0.0.1:{self.sim_port}", "--gcs-port", str(gcs_port),
                "--no-default-outs"]
         if self.instance is not None:
             cmd += ["--instance", str(self.instance)]
         for port in self.outs:
             cmd += ["--out", f"udp:127.0.0.1:{port}"]
         cmd += self.autopilot_args
+        if self._autopilot_runs:
+            self.autopilot_log = self.workdir / f"autopilot-{self._autopilot_runs}.log"
+        self._autopilot_runs += 1
         with open(self.autopilot_log, "wb") as log:
             self.autopilot = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=self.workdir,
                                               env=self._env())
@@ -172,6 +177,10 @@ class Stack:
 
     def kill_sim(self) -> None:
         stop_process(self.sim)
+
+    def kill_autopilot(self) -> None:
+        """SIGKILL the autopilot (kill -9) and wait for it; :meth:`start_autopilot` starts it again."""
+        kill_process(self.autopilot)
 
     def pause_sim(self) -> None:
         assert self.sim is not None
@@ -284,3 +293,12 @@ def armed(hb: Any) -> bool:
 
 def px4_sub_mode(hb: Any) -> int:
     return (int(hb.custom_mode) >> 24) & 0xFF
+
+
+def kill_process(proc: subprocess.Popen[bytes] | None) -> None:
+    """``kill -9``: no clean-up in the process at all (a crash, a power cut of the companion computer)."""
+    if proc is None or proc.poll() is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        proc.kill()
+    proc.wait(5.0)
