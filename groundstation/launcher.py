@@ -1,14 +1,19 @@
 """Start the simulator and the autopilot together: ``python -m groundstation launch`` (an I/O shell: processes).
 
 Per instance i (0..N-1) the launcher starts ``python -m sitl --instance i`` and ``python -m autopilot --instance i``
-(each on its own ports, system id i+1; ARCHITECTURE.md), waits until each vehicle's HEARTBEAT arrives on its
-server port, prints how to connect ground stations, and stops everything cleanly on Ctrl-C or SIGTERM, or when a
-process dies (saying which, with its exit status and the end of its log; exit status 1).
+(each on its own ports, system id i+1; ARCHITECTURE.md), waits until each vehicle is up and is its own (the sim
+and autopilot children it started hold their UDP ports, read from Linux ``/proc``, and system id i+1's HEARTBEAT
+arrives from the server port its autopilot holds), prints how to connect ground stations, and stops everything
+cleanly on Ctrl-C or SIGTERM, or when a process dies (saying which, with its exit status and the end of its log;
+exit status 1).
 
 Ports (defaults as ARCHITECTURE.md; every one can be moved so parallel stacks never collide):
   sim (sitl ``--port``, autopilot ``--sim``)    4560 + i      or ``--sim-port P``: P + i
   autopilot server (autopilot ``--gcs-port``)   5760 + 10 i   or ``--gcs-port P``: P + 10 i
   the autopilot also sends to UDP 14550 (QGroundControl, MAVProxy) and 14540 + i (MAVSDK), plus every ``--out``.
+
+Before starting anything it checks that every port a child must bind is free, and fails at once naming the port
+(and the process holding it) when one is taken: another stack on the default ports is never mistaken for ours.
 
 The launcher runs the packages as ``python -m`` processes; it imports neither of them.
 """
@@ -418,6 +423,11 @@ def run_launch(config: LaunchConfig, out: IO[str] = sys.stdout) -> int:
             for started in stack.children:
                 say(f"started {started.label}: {shlex.join(started.command)}")
             stack.wait_ready()
+            for i in range(config.instances):
+                p = config.ports(i)
+                say(f"vehicle {p.sysid} is ours: sitl pid {stack.child('sitl', i).process.pid} holds UDP "
+                    f"{p.sim_port}, autopilot pid {stack.child('autopilot', i).process.pid} holds UDP {p.gcs_port}, "
+                    f"where system id {p.sysid}'s heartbeat comes from")
             say(f"ready: {config.instances} vehicle(s) at sim speed {config.speed}")
             say(connection_help(config))
             say("Ctrl-C stops everything.")

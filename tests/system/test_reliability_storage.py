@@ -52,9 +52,9 @@ def test_a_mission_survives_kill_9_of_the_autopilot_on_the_ground(tmp_path: Path
 
 def test_a_damaged_mission_file_is_reported_and_the_vehicle_starts_empty(tmp_path: Path) -> None:
     storage = tmp_path / "vehicle"
-    with Stack(tmp_path / "run1", speed="10", autopilot_args=["--storage", str(storage)]) as stack:
-        with client(stack) as c:
-            c.upload_mission(mission(20))
+    with Stack(tmp_path / "run1", speed="10", autopilot_args=["--storage", str(storage)]) as stack, \
+            client(stack) as c:
+        c.upload_mission(mission(20))
     path = storage / "mission.json"
     text = path.read_text()
     path.write_text(text[: len(text) // 2])  # GIVEN a truncated mission file (a crash of an older writer)
