@@ -343,6 +343,21 @@ def cmd_mission(cli: Cli) -> int:
     return EXIT_OK
 
 
+def _transfer_data(client: VehicleClient) -> dict[str, Any]:
+    """The last transfer's retries and round trip, for --json output."""
+    t = client.last_transfer
+    if t is None:
+        return {}
+    return {"retries": t.retries, "rtt_ms": None if t.srtt_ms is None else round(t.srtt_ms, 2),
+            "seconds": round(t.elapsed_s, 3)}
+
+
+def _transfer_text(client: VehicleClient) -> str:
+    """`` (3 retries, RTT 1.2 ms, 0.42 s)``: how the last transfer went (lossy links), for the text output."""
+    t = client.last_transfer
+    return "" if t is None else f" ({t.summary()})"
+
+
 def _mission_upload(cli: Cli) -> int:
     from groundstation.display import PROGRESS_MIN_ITEMS, TransferProgress
 
@@ -360,8 +375,10 @@ def _mission_upload(cli: Cli) -> int:
             raise RefusedError(f"{exc} (item {exc.seq} is {mission.location_of(exc.seq)} of {path}); the vehicle "
                                "keeps its previous mission", exc.result, exc.seq) from None
         raise
-    cli.emit({"file": path, "items": len(mission.items), "system_id": client.sysid, "result": "MAV_MISSION_ACCEPTED"},
-             f"uploaded {len(mission.items)} mission items from {path} to system {client.sysid}")
+    cli.emit({"file": path, "items": len(mission.items), "system_id": client.sysid, "result": "MAV_MISSION_ACCEPTED",
+              **_transfer_data(client)},
+             f"uploaded {len(mission.items)} mission items from {path} to system {client.sysid}"
+             f"{_transfer_text(client)}")
     return EXIT_OK
 
 
@@ -387,9 +404,10 @@ def _mission_download(cli: Cli) -> int:
     text = format_mission(mission, fmt, firmware_type=ident.autopilot if ident else 0,
                           vehicle_type=ident.vehicle_type if ident else 2)
     _write_atomically(path, text)
+    transfer = _transfer_data(client), _transfer_text(client)
     cli.emit({"file": path, "items": len(items), "system_id": client.sysid,
-              "home": _clean(asdict(mission.home)) if mission.home else None},
-             f"downloaded {len(items)} mission items from system {client.sysid} to {path}")
+              "home": _clean(asdict(mission.home)) if mission.home else None, **transfer[0]},
+             f"downloaded {len(items)} mission items from system {client.sysid} to {path}{transfer[1]}")
     return EXIT_OK
 
 
@@ -474,7 +492,8 @@ def cmd_param(cli: Cli) -> int:
     if action == "save":
         params = client.param_list()
         _write_atomically(cli.args.file, format_param_file(params, client.sysid or 1, client.compid))
-        cli.emit({"file": cli.args.file, "params": len(params)}, f"saved {len(params)} parameters to {cli.args.file}")
+        cli.emit({"file": cli.args.file, "params": len(params), **_transfer_data(client)},
+                 f"saved {len(params)} parameters to {cli.args.file}{_transfer_text(client)}")
         return EXIT_OK
     current = {p.name: p for p in client.param_list()}
     unknown = [p.name for p in wanted if p.name not in current]

@@ -7,12 +7,13 @@ vehicle's telemetry in a :class:`~groundstation.telemetry.TelemetryTracker`, and
   - commands (COMMAND_LONG / COMMAND_INT): resend after :data:`COMMAND_TIMEOUT_S` with ``confirmation``
     incremented, :data:`COMMAND_ATTEMPTS` sends in all; IN_PROGRESS extends the wait; the COMMAND_ACK's
     MAV_RESULT decides (mavlink.io command protocol);
-  - missions (mavlink.io mission protocol, "Timeouts and Retries": 1500 ms default, 250 ms for items, 5
-    retries): upload answers MISSION_REQUEST_INT (and legacy MISSION_REQUEST) until MISSION_ACK, resending
-    MISSION_COUNT or the last item when the vehicle goes quiet; download requests each item with
-    MISSION_REQUEST_INT; clear; start;
+  - missions (mavlink.io mission protocol): upload answers MISSION_REQUEST_INT (and legacy MISSION_REQUEST) until
+    MISSION_ACK, resending MISSION_COUNT or the last item when the vehicle goes quiet; download requests items
+    with MISSION_REQUEST_INT, several at once; clear; start;
   - parameters (mavlink.io parameter protocol): list (re-requesting missing indices), get by name, set with
     the echo checked;
+  - mission and parameter timeouts follow the link's measured round trip and retries are generous (lossy radio
+    links): :mod:`groundstation.transfer`; ``last_transfer`` says how many retries a transfer needed;
   - HOME_POSITION and other messages on request (MAV_CMD_REQUEST_MESSAGE), stream rates (SET_MESSAGE_INTERVAL).
 
 Failures raise :class:`ClientError` subclasses: :class:`LinkError` (no vehicle), :class:`RefusedError` (the
@@ -48,7 +49,9 @@ from groundstation.paramfile import (  # noqa: E402
     encode_value,
     values_equal,
 )
+from groundstation.rtt import RttEstimator  # noqa: E402
 from groundstation.telemetry import Home, TelemetryTracker, VehicleSnapshot  # noqa: E402
+from groundstation.transfer import TransferStats  # noqa: E402
 
 SERVER_PORT_BASE = 5760
 """The autopilot's server port for instance 0; instance N uses 5760 + 10*N (ARCHITECTURE.md)."""
@@ -59,11 +62,8 @@ HEARTBEAT_REQUEST_PERIOD_S = 0.5
 COMMAND_TIMEOUT_S = 1.0
 COMMAND_ATTEMPTS = 5
 IN_PROGRESS_TIMEOUT_S = 10.0
-MISSION_TIMEOUT_S = 1.5
 MISSION_ITEM_TIMEOUT_S = 0.25
-MISSION_RETRIES = 5
-PARAM_TIMEOUT_S = 1.0
-PARAM_RETRIES = 5
+"""The first retransmission timeout of a link, before any round trip is measured (mavlink.io: 250 ms per item)."""
 
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
@@ -193,6 +193,12 @@ class VehicleClient:
         self._last_heartbeat_sent = -math.inf
         self._tlog: BinaryIO | None = open(tlog, "wb") if tlog is not None else None  # noqa: SIM115
         self.message_hooks: list[Callable[[Any], None]] = []
+        self.rtt = RttEstimator(initial_rto_s=MISSION_ITEM_TIMEOUT_S)
+        """The link's round-trip estimate, shared by the mission and parameter transfers."""
+        self.last_rx_s = time.monotonic()
+        """When the last message from the vehicle arrived (wall clock)."""
+        self.last_transfer: TransferStats | None = None
+        """How the last mission or parameter transfer went (retries, RTT), for the CLI to print."""
 
     # ---------------------------------------------------------------- link
 
@@ -239,6 +245,7 @@ class VehicleClient:
             if self.sysid is not None:
                 if msg.get_srcSystem() != self.sysid:
                     continue
+                self.last_rx_s = time.monotonic()
                 self.tracker.update(msg, time.monotonic())
                 for hook in self.message_hooks:
                     hook(msg)
@@ -501,56 +508,17 @@ class VehicleClient:
 
         ``progress(items_sent, total)`` after each item. RefusedError with the MISSION_ACK type name and the seq
         the vehicle stopped at; ProtocolTimeoutError when it stops answering (then MISSION_ACK OPERATION_CANCELLED
-        is sent, and the vehicle keeps its old mission).
+        is sent, and the vehicle keeps its old mission). Retries adapt to the link (:mod:`groundstation.transfer`).
         """
-        ident = self._require_identity()
-        count = len(items)
-        kinds = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
-        last_sent: tuple[int, bool] | None = None  # (seq, legacy)
-        highest = -1
-        retries = 0
+        from groundstation import transfer
 
-        def send_count() -> None:
-            self.mav.mission_count_send(ident.sysid, ident.compid, count, MAV_MISSION_TYPE_MISSION)
-
-        send_count()
-        while True:
-            msg = self.wait_for(lambda m: self._is_mission_msg(m, kinds), MISSION_TIMEOUT_S)
-            if msg is None:
-                retries += 1
-                if retries > MISSION_RETRIES:
-                    self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED,
-                                              MAV_MISSION_TYPE_MISSION)
-                    where = "MISSION_COUNT" if last_sent is None else f"item {last_sent[0]}"
-                    raise ProtocolTimeoutError(f"mission upload: no answer to {where} after {MISSION_RETRIES} retries "
-                                          f"({MISSION_TIMEOUT_S:g} s each); the vehicle keeps its old mission")
-                if last_sent is None:
-                    send_count()
-                else:
-                    self._send_item(items[last_sent[0]], last_sent[0], last_sent[1])
-                continue
-            kind = msg.get_type()
-            if kind == "MISSION_ACK":
-                if msg.type == MAV_MISSION_ACCEPTED:
-                    if highest + 1 >= count:
-                        if progress is not None:
-                            progress(count, count)
-                        return
-                    continue  # an ACK left over from an earlier transfer
-                seq = last_sent[0] if last_sent is not None else None
-                at = f" at item {seq}" if seq is not None else ""
-                raise RefusedError(f"mission upload refused{at}: {mission_result_name(msg.type)}", msg.type, seq)
-            seq = msg.seq
-            if seq >= count:
-                continue  # not ours to answer; the vehicle will time out or re-request
-            retries = 0
-            legacy = kind == "MISSION_REQUEST"
-            self._send_item(items[seq], seq, legacy)
-            last_sent = (seq, legacy)
-            if seq > highest:
-                highest = seq
-                if progress is not None:
-                    progress(seq + 1, count)
+        try:
+            transfer.upload_mission(self, items, progress)
+        except ProtocolTimeoutError as exc:
+            ident = self._require_identity()
+            self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED,
+                                      MAV_MISSION_TYPE_MISSION)
+            raise ProtocolTimeoutError(f"{exc}; the vehicle keeps its old mission") from None
 
     def _item_from_msg(self, m: Any) -> MissionItem:
         if m.get_type() == "MISSION_ITEM_INT":
@@ -564,56 +532,25 @@ class VehicleClient:
                            current=bool(m.current))
 
     def download_mission(self, progress: Callable[[int, int], None] | None = None) -> list[MissionItem]:
-        """The vehicle's mission: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT per seq, MISSION_ACK."""
-        ident = self._require_identity()
-        count_msg = None
-        for _ in range(MISSION_RETRIES + 1):
-            self.mav.mission_request_list_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION)
-            count_msg = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_COUNT", "MISSION_ACK")),
-                                      MISSION_TIMEOUT_S)
-            if count_msg is not None:
-                break
-        if count_msg is None:
-            raise ProtocolTimeoutError(f"mission download: no MISSION_COUNT after {MISSION_RETRIES} retries")
-        if count_msg.get_type() == "MISSION_ACK":
-            raise RefusedError(f"mission download refused: {mission_result_name(count_msg.type)}", count_msg.type)
-        count = count_msg.count
-        items: list[MissionItem] = []
-        kinds = ("MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK")
-        for seq in range(count):
-            got = None
+        """The vehicle's mission: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT per seq (several at
+        once), MISSION_ACK (:mod:`groundstation.transfer`)."""
+        from groundstation import transfer
 
-            def is_item(m: Any, wanted: int = seq) -> bool:
-                return self._is_mission_msg(m, kinds) and (m.get_type() == "MISSION_ACK" or m.seq == wanted)
-
-            for _ in range(MISSION_RETRIES + 1):
-                self.mav.mission_request_int_send(ident.sysid, ident.compid, seq, MAV_MISSION_TYPE_MISSION)
-                got = self.wait_for(is_item, MISSION_ITEM_TIMEOUT_S)
-                if got is not None:
-                    break
-            if got is None:
-                raise ProtocolTimeoutError(f"mission download: no item {seq} after {MISSION_RETRIES} retries "
-                                      f"({MISSION_ITEM_TIMEOUT_S:g} s each)")
-            if got.get_type() == "MISSION_ACK":
-                raise RefusedError(f"mission download refused at item {seq}: {mission_result_name(got.type)}",
-                                     got.type, seq)
-            items.append(self._item_from_msg(got))
-            if progress is not None:
-                progress(seq + 1, count)
-        self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION)
-        return items
+        return transfer.download_mission(self, progress)
 
     def clear_mission(self) -> None:
         """MISSION_CLEAR_ALL until MISSION_ACK (RefusedError if its type is not ACCEPTED)."""
+        from groundstation import transfer
+
         ident = self._require_identity()
-        for _ in range(MISSION_RETRIES + 1):
-            self.mav.mission_clear_all_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION)
-            ack = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_ACK",)), MISSION_TIMEOUT_S)
-            if ack is not None:
-                if ack.type != MAV_MISSION_ACCEPTED:
-                    raise RefusedError(f"mission clear refused: {mission_result_name(ack.type)}", ack.type)
-                return
-        raise ProtocolTimeoutError(f"mission clear: no MISSION_ACK after {MISSION_RETRIES} retries")
+        ack = transfer.param_exchange(
+            self, "mission clear",
+            lambda: self.mav.mission_clear_all_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION),
+            lambda m: self._is_mission_msg(m, ("MISSION_ACK",)))
+        if ack is None:
+            raise ProtocolTimeoutError(f"mission clear: no MISSION_ACK after {transfer.MAX_RETRIES} retries")
+        if ack.type != MAV_MISSION_ACCEPTED:
+            raise RefusedError(f"mission clear refused: {mission_result_name(ack.type)}", ack.type)
 
     # ---------------------------------------------------------------- parameters
 
@@ -632,32 +569,9 @@ class VehicleClient:
 
     def param_list(self, progress: Callable[[int, int], None] | None = None) -> list[ParamValue]:
         """All parameters (PARAM_REQUEST_LIST, then PARAM_REQUEST_READ by index for the missing ones)."""
-        ident = self._require_identity()
-        got: dict[int, ParamValue] = {}
-        total: int | None = None
-        quiet_rounds = 0
-        self.mav.param_request_list_send(ident.sysid, ident.compid)
-        while total is None or len(got) < total:
-            msg = self.wait_for(self._is_param_from_autopilot, PARAM_TIMEOUT_S)
-            if msg is not None:
-                p = self._param_from_msg(msg)
-                total = msg.param_count
-                if 0 <= p.index < msg.param_count and p.index not in got:
-                    got[p.index] = p
-                    quiet_rounds = 0
-                    if progress is not None:
-                        progress(len(got), total)
-                continue
-            quiet_rounds += 1
-            if quiet_rounds > PARAM_RETRIES:
-                have = f"{len(got)} of {total}" if total is not None else "none"
-                raise ProtocolTimeoutError(f"param list: the vehicle stopped sending parameters ({have} received)")
-            if total is None:
-                self.mav.param_request_list_send(ident.sysid, ident.compid)
-            else:
-                for index in [i for i in range(total) if i not in got][:32]:
-                    self.mav.param_request_read_send(ident.sysid, ident.compid, b"", index)
-        return [got[i] for i in sorted(got)]
+        from groundstation import transfer
+
+        return transfer.param_list(self, progress)
 
     def param_get(self, name: str) -> ParamValue:
         """One parameter by name; RefusedError when the vehicle has no such parameter (no answer after retries)."""
@@ -669,15 +583,17 @@ class VehicleClient:
                 return name in _text_of(m)
             return self._is_param_from_autopilot(m) and self._param_from_msg(m).name == name
 
-        for _ in range(PARAM_RETRIES):
-            self.mav.param_request_read_send(ident.sysid, ident.compid, name.encode("ascii"), -1)
-            msg = self.wait_for(answer, PARAM_TIMEOUT_S)
-            if msg is None:
-                continue
-            if msg.get_type() == "STATUSTEXT":
-                raise RefusedError(f"param get {name}: no such parameter (the vehicle says: {_text_of(msg)})")
-            return self._param_from_msg(msg)
-        raise RefusedError(f"param get {name}: no such parameter: no PARAM_VALUE after {PARAM_RETRIES} requests")
+        from groundstation import transfer
+
+        msg = transfer.param_exchange(
+            self, f"param get {name}",
+            lambda: self.mav.param_request_read_send(ident.sysid, ident.compid, name.encode("ascii"), -1), answer)
+        if msg is None:
+            raise RefusedError(f"param get {name}: no such parameter: no PARAM_VALUE after "
+                               f"{transfer.MAX_RETRIES} retries")
+        if msg.get_type() == "STATUSTEXT":
+            raise RefusedError(f"param get {name}: no such parameter (the vehicle says: {_text_of(msg)})")
+        return self._param_from_msg(msg)
 
     def param_set(self, name: str, value: float, known: ParamValue | None = None) -> ParamValue:
         """Set a parameter and check the vehicle's echo (RefusedError if it kept another value).
@@ -690,20 +606,21 @@ class VehicleClient:
             raw = encode_value(value, current.param_type, self._bytewise)
         except ValueError as exc:
             raise RefusedError(f"param set {name}: {exc}") from None
-        for _ in range(PARAM_RETRIES):
-            self.mav.param_set_send(ident.sysid, ident.compid, name.encode("ascii"), raw, current.param_type)
-            msg = self.wait_for(lambda m: self._is_param_from_autopilot(m) and self._param_from_msg(m).name == name,
-                                PARAM_TIMEOUT_S)
-            if msg is None:
-                continue
-            echo = self._param_from_msg(msg)
-            if values_equal(echo.value, value, echo.param_type):
-                return echo
-            self.pump(0.05)  # a STATUSTEXT with the reason follows the echo
-            texts = [t.text for t in self.snapshot.status_texts if name in t.text]
-            why = f"; the vehicle says: {texts[-1]}" if texts else ""
-            raise RefusedError(f"param set {name}: the vehicle kept {echo.value:g} (asked for {value:g}){why}")
-        raise ProtocolTimeoutError(f"param set {name}: no PARAM_VALUE echo after {PARAM_RETRIES} attempts")
+        from groundstation import transfer
+
+        msg = transfer.param_exchange(
+            self, f"param set {name}",
+            lambda: self.mav.param_set_send(ident.sysid, ident.compid, name.encode("ascii"), raw, current.param_type),
+            lambda m: self._is_param_from_autopilot(m) and self._param_from_msg(m).name == name)
+        if msg is None:
+            raise ProtocolTimeoutError(f"param set {name}: no PARAM_VALUE echo after {transfer.MAX_RETRIES} retries")
+        echo = self._param_from_msg(msg)
+        if values_equal(echo.value, value, echo.param_type):
+            return echo
+        self.pump(0.05)  # a STATUSTEXT with the reason follows the echo
+        texts = [t.text for t in self.snapshot.status_texts if name in t.text]
+        why = f"; the vehicle says: {texts[-1]}" if texts else ""
+        raise RefusedError(f"param set {name}: the vehicle kept {echo.value:g} (asked for {value:g}){why}")
 
 
 __all__ = ["MAV_PARAM_TYPE_REAL32", "ClientError", "CommandAck", "LinkError", "ProtocolTimeoutError", "VehicleClient",

@@ -8,7 +8,9 @@ What lives here (one thread, no hidden state outside the objects the loop owns):
     dispatch of what ground stations send; commands: COMMAND_LONG/COMMAND_INT -> the flight core.
   - telemetry: the MAVLink messages the vehicle sends and their wall-clock stream rates.
   - mission_protocol, param_protocol: the mission and parameter micro-services (plugged into gcs).
-  - param_file: parameter persistence (atomic writes).
+  - param_file: parameter persistence (atomic writes); storage: the vehicle's mission lists kept across
+    restarts (``--storage``; one file per list type, atomic writes, damaged files reported).
+  - rtt: the round-trip estimate and retransmission timeout of the mission upload's retries.
   - loop: the one-thread poll loop that serves the simulator and the ground stations.
 
 Time (ARCHITECTURE.md, Time): every time field sent is simulated time (the last frame's); stream rates,

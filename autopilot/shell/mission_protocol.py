@@ -11,15 +11,20 @@ Upload (GCS -> vehicle):
     order, always with MISSION_REQUEST_INT (MAVSDK refuses MISSION_REQUEST from non-ArduPilot
     vehicles; MAVProxy answers both); MISSION_ITEM_INT and legacy MISSION_ITEM both accepted.
   - An out-of-sequence or duplicate item is dropped and the expected seq re-requested at once, unless
-    it was requested less than ``rerequest_holdoff_s`` ago (a late duplicate of the previous item
-    would otherwise double every later request); the timeout retry covers that case.
+    it was requested less than half an RTO (at most ``rerequest_holdoff_s``) ago (a late duplicate of the
+    previous item would otherwise double every later request); the timeout retry covers that case.
   - Each item is validated (:func:`autopilot.mission.items.validate_item`); a rejection sends
     MISSION_ACK with the specific MAV_MISSION_RESULT (plus a STATUSTEXT naming it) and ends the upload.
   - Items are staged; ``on_mission_replaced(items)`` is called only after the last one is accepted,
     then MISSION_ACK ACCEPTED. If the callback raises MissionItemError, its result is sent instead and
     the old mission stays.
-  - No answer within ``item_timeout_s`` (0.25 s) -> the request is resent, at most ``max_retries`` (5)
-    times; then the upload is given up (MISSION_ACK OPERATION_CANCELLED, old mission kept).
+  - No answer within the retransmission timeout -> the request is resent, at most ``max_retries`` (20)
+    times in a row; then the upload is given up (MISSION_ACK OPERATION_CANCELLED, old mission kept). The
+    timeout follows the measured round trip of each ground station (:mod:`autopilot.shell.rtt`,
+    Jacobson/Karels with Karn's rule: request -> item, for requests sent once), starting from
+    ``item_timeout_s`` (0.25 s, SPEC mission.md) for a peer not measured yet, backed off 1.5x per
+    unanswered request until an item comes, within [``min_rto_s``, ``max_rto_s``]. At 25 % loss each way
+    one request fails with probability 0.44: 5 retries would lose one upload in two; 20 lose one in 10^7.
   - A repeated MISSION_COUNT from the uploading peer restarts the upload (MAVSDK resends it).
   - The final item resent after completion (our ACK was lost) -> MISSION_ACK ACCEPTED again.
   - MISSION_ACK with an error type from the uploader cancels the upload (old mission kept), no reply.
@@ -65,6 +70,7 @@ from autopilot.mission.items import (
     MissionType,
     validate_item,
 )
+from autopilot.shell.rtt import RttEstimator
 
 log = logging.getLogger(__name__)
 
@@ -95,9 +101,15 @@ STATUSTEXT_MAX_LEN: Final = 50
 
 DEFAULT_ITEM_TIMEOUT_S: Final = 0.25
 """SPEC mission.md: 250 ms per item request."""
-DEFAULT_MAX_RETRIES: Final = 5
+DEFAULT_MAX_RETRIES: Final = 20
 DEFAULT_MAX_ITEMS: Final = 10_000
 DEFAULT_REREQUEST_HOLDOFF_S: Final = 0.05
+DEFAULT_MIN_RTO_S: Final = 0.005
+"""The shell polls retries on its 5 ms tick: a shorter timeout would not be kept anyway."""
+DEFAULT_MAX_RTO_S: Final = 1.5
+"""The longest wait for an item (the mission protocol's 1500 ms default timeout)."""
+MAX_PEERS_MEASURED: Final = 16
+"""Round-trip estimates kept (per ground station; the oldest is forgotten)."""
 
 
 class SetCurrentVerdict(Protocol):
@@ -138,8 +150,10 @@ class _Upload:
     owner: _Owner
     count: int
     last_request_s: float
+    rtt: RttEstimator
     items: list[MissionItem] = field(default_factory=list)
     retries: int = 0
+    """Sends of the pending request after the first (reset when its item arrives)."""
 
     @property
     def expected_seq(self) -> int:
@@ -196,11 +210,15 @@ class MissionProtocol:
         max_retries: int = DEFAULT_MAX_RETRIES,
         max_items: int = DEFAULT_MAX_ITEMS,
         rerequest_holdoff_s: float = DEFAULT_REREQUEST_HOLDOFF_S,
+        min_rto_s: float = DEFAULT_MIN_RTO_S,
+        max_rto_s: float = DEFAULT_MAX_RTO_S,
     ) -> None:
         if not (math.isfinite(item_timeout_s) and item_timeout_s > 0):
             raise ValueError(f"item_timeout_s must be > 0, got {item_timeout_s!r}")
         if max_retries < 0:
             raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
+        if not 0 < min_rto_s <= max_rto_s:
+            raise ValueError(f"need 0 < min_rto_s <= max_rto_s, got {min_rto_s!r}, {max_rto_s!r}")
         if not 1 <= max_items <= 65535:
             raise ValueError(f"max_items must be in 1..65535 (uint16 seq), got {max_items!r}")
         self.sysid = sysid
@@ -215,6 +233,9 @@ class MissionProtocol:
         self.max_retries = max_retries
         self.max_items = max_items
         self.rerequest_holdoff_s = rerequest_holdoff_s
+        self.min_rto_s = min_rto_s
+        self.max_rto_s = max(max_rto_s, item_timeout_s)
+        self._rtts: dict[_Owner, RttEstimator] = {}
         self._upload: _Upload | None = None
         self._completed: _Completed | None = None
         self._handlers: dict[str, Callable[[Any, _Owner, float], Outgoing]] = {
@@ -250,14 +271,30 @@ class MissionProtocol:
         return self._expire(now_s)
 
     # ------------------------------------------------------------------ upload
+    def rto_s(self, peer: Hashable, sysid: int, compid: int) -> float:
+        """The retransmission timeout now used for this ground station (``item_timeout_s`` if not measured)."""
+        est = self._rtts.get((peer, sysid, compid))
+        return self.item_timeout_s if est is None else est.rto_s
+
+    def _estimator(self, owner: _Owner) -> RttEstimator:
+        est = self._rtts.pop(owner, None)
+        if est is None:
+            est = RttEstimator(initial_rto_s=self.item_timeout_s, min_rto_s=self.min_rto_s,
+                               max_rto_s=self.max_rto_s, granularity_s=self.min_rto_s)
+        self._rtts[owner] = est  # most recently used last
+        while len(self._rtts) > MAX_PEERS_MEASURED:
+            del self._rtts[next(iter(self._rtts))]
+        return est
+
     def _expire(self, now_s: float) -> Outgoing:
         """poll(): resend the pending request after a timeout, or give up after max_retries."""
         up = self._upload
-        if up is None or now_s - up.last_request_s < self.item_timeout_s:
+        if up is None or now_s - up.last_request_s < up.rtt.rto_s:
             return []
         if up.retries >= self.max_retries:
             return self._give_up(up)
         up.retries += 1
+        up.rtt.timed_out()
         return [self._request(up, now_s)]
 
     def _give_up_if_dead(self, now_s: float) -> Outgoing:
@@ -265,7 +302,7 @@ class MissionProtocol:
         up = self._upload
         if up is None:
             return []
-        if now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.item_timeout_s:
+        if now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.max_rto_s:
             return []
         return self._give_up(up)
 
@@ -301,7 +338,7 @@ class MissionProtocol:
             log.info("mission cleared by an upload of 0 items from %s", owner)
             return [self._ack(owner, MissionResult.ACCEPTED)]
         self._completed = None
-        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s)
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self._estimator(owner))
         return [self._request(self._upload, now_s)]
 
     def _handle_item(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -310,9 +347,13 @@ class MissionProtocol:
             return self._maybe_reack(msg, owner)
         seq = int(msg.seq)
         if seq != up.expected_seq:
-            if now_s - up.last_request_s >= self.rerequest_holdoff_s:
+            if now_s - up.last_request_s >= min(self.rerequest_holdoff_s, 0.5 * up.rtt.rto_s):
+                up.retries += 1
                 return [self._request(up, now_s)]
             return []
+        if up.retries == 0:  # the answer to a request sent once (Karn's rule)
+            up.rtt.sample(now_s - up.last_request_s)
+        up.rtt.answered()
         try:
             if msg.get_type() == "MISSION_ITEM":
                 item = MissionItem.from_float_message(msg)

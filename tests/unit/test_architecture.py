@@ -14,8 +14,8 @@ PACKAGES = ("autopilot", "sitl", "groundstation")
 SHELL_PREFIXES = {
     "autopilot": ("autopilot.shell", "autopilot.__main__"),
     "sitl": ("sitl.lockstep", "sitl.__main__", "sitl.launch"),
-    "groundstation": ("groundstation.client", "groundstation.launcher", "groundstation.__main__",
-                      "groundstation.watch", "groundstation.demo"),
+    "groundstation": ("groundstation.client", "groundstation.transfer", "groundstation.launcher",
+                      "groundstation.__main__", "groundstation.watch", "groundstation.demo"),
 }
 IMPURE_MODULES = ("socket", "time", "threading", "asyncio", "subprocess", "multiprocessing", "select",
                   "selectors", "signal", "serial", "pymavlink.mavutil", "concurrent")

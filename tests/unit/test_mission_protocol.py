@@ -7,6 +7,7 @@ exercised in both directions. Time is passed in explicitly.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Hashable
 from dataclasses import dataclass
@@ -16,7 +17,13 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.mission.items import MavCmd, MavFrame, MissionItem, MissionItemError, MissionResult
-from autopilot.shell.mission_protocol import BROADCAST, MissionProtocol
+from autopilot.shell.mission_protocol import (
+    BROADCAST,
+    DEFAULT_MAX_RETRIES,
+    DEFAULT_MAX_RTO_S,
+    DEFAULT_MIN_RTO_S,
+    MissionProtocol,
+)
 
 SYSID = 3
 LAT_E7 = 473977420
@@ -182,11 +189,17 @@ def test_lost_item_is_re_requested_after_the_timeout_and_the_upload_completes(
     gcs = Gcs("udp:a")
     items = waypoints(3)
     proto.handle(gcs.count(3), gcs.peer, 0.0)
+    assert proto.rto_s(gcs.peer, gcs.sysid, gcs.compid) == 0.25  # not measured yet: the spec's 250 ms
     expect_request(proto.handle(gcs.item(items[0]), gcs.peer, 0.05), gcs, 1)
+    # the 50 ms round trip was measured: RTO = SRTT + 4 RTTVAR = 0.05 + 4 * 0.025 (RFC 6298)
+    rto = proto.rto_s(gcs.peer, gcs.sysid, gcs.compid)
+    assert rto == pytest.approx(0.15)
     # GIVEN the answer to request 1 is lost
-    assert proto.poll(0.20) == []  # not yet 250 ms
-    expect_request(proto.poll(0.31), gcs, 1)  # WHEN the timeout passes THEN the same seq is asked again
-    assert proto.poll(0.40) == []  # the retry restarted the timer
+    assert proto.poll(0.05 + rto - 0.001) == []
+    expect_request(proto.poll(0.05 + rto + 0.001), gcs, 1)  # WHEN the timeout passes THEN the seq is asked again
+    backed_off = proto.rto_s(gcs.peer, gcs.sysid, gcs.compid)
+    assert backed_off == pytest.approx(1.5 * rto)  # AND the next wait is longer
+    assert proto.poll(0.05 + rto + backed_off) == []  # the retry restarted the timer
     expect_request(proto.handle(gcs.item(items[1]), gcs.peer, 0.45), gcs, 2)
     expect_ack(proto.handle(gcs.item(items[2]), gcs.peer, 0.50), gcs, MissionResult.ACCEPTED)
     assert vehicle.replaced == 1 and len(vehicle.mission) == 3
@@ -219,7 +232,7 @@ def test_duplicate_and_out_of_order_items_are_dropped_and_the_expected_seq_re_re
     assert all(same(a, b) for a, b in zip(vehicle.mission, items, strict=True))
 
 
-def test_stalled_upload_gives_up_after_five_retries_and_keeps_the_old_mission(
+def test_stalled_upload_gives_up_after_max_retries_with_backed_off_timeouts_and_keeps_the_old_mission(
     proto: MissionProtocol, vehicle: FakeVehicle
 ) -> None:
     gcs = Gcs("udp:a")
@@ -228,20 +241,22 @@ def test_stalled_upload_gives_up_after_five_retries_and_keeps_the_old_mission(
     new = waypoints(3, frame=MavFrame.GLOBAL_INT)
     proto.handle(gcs.count(3), gcs.peer, 10.0)
     proto.handle(gcs.item(new[0]), gcs.peer, 10.0)
-    retries = 0
+    sent_at = [10.0]
     t = 10.0
     result: list[tuple[Hashable, Any]] = []
-    while t < 20.0 and not result:
-        t += 0.05
+    while t < 100.0 and not result:
+        t += 0.005
         for peer, msg in parsed(proto.poll(t)):
             if msg.get_type() == "MISSION_REQUEST_INT":
                 assert msg.seq == 1 and peer == gcs.peer
-                retries += 1
+                sent_at.append(t)
             elif msg.get_type() == "MISSION_ACK":
                 result.append((peer, msg))
-    assert retries == 5
+    assert len(sent_at) - 1 == DEFAULT_MAX_RETRIES
     assert result and result[0][1].type == MissionResult.OPERATION_CANCELLED
-    assert 11.4 < t < 11.6  # 6 timeouts of 250 ms (in the test's own time, not measured)
+    waits = [b - a for a, b in itertools.pairwise(sent_at)]
+    assert all(b >= a - 0.006 for a, b in itertools.pairwise(waits))  # backed off, never shorter
+    assert max(waits) <= DEFAULT_MAX_RTO_S + 0.006 and min(waits) >= DEFAULT_MIN_RTO_S
     assert vehicle.replaced == 1 and all(same(a, b) for a, b in zip(vehicle.mission, old, strict=True))
     assert not proto.upload_in_progress and proto.poll(30.0) == []
     # a late item of the abandoned upload does nothing
@@ -254,7 +269,7 @@ def test_stalled_upload_does_not_block_another_peer_after_giving_up(proto: Missi
     # b arrives while a's upload is stalled but not yet given up: denied
     expect_ack(proto.handle(b.count(1), b.peer, 1.0), b, MissionResult.DENIED)
     # b arrives after a's upload would have been given up, poll() not having run: a is told, b may upload
-    out = proto.handle(b.count(1), b.peer, 5.0)
+    out = proto.handle(b.count(1), b.peer, 1.0 + (DEFAULT_MAX_RETRIES + 1) * DEFAULT_MAX_RTO_S)
     expect_ack([o for o in out if o[0] == a.peer], a, MissionResult.OPERATION_CANCELLED)
     expect_request([o for o in out if o[0] == b.peer], b, 0)
 
@@ -576,7 +591,8 @@ def test_custom_retry_settings(vehicle: FakeVehicle) -> None:
     proto.handle(gcs.count(2), gcs.peer, 0.0)
     assert proto.poll(0.5) == []
     expect_request(proto.poll(1.0), gcs, 0)
-    expect_ack(proto.poll(2.0), gcs, MissionResult.OPERATION_CANCELLED)
+    assert proto.poll(2.0) == []  # the timeout backed off to 1.5 s
+    expect_ack(proto.poll(2.5), gcs, MissionResult.OPERATION_CANCELLED)
 
 
 def test_partial_write_is_unsupported(proto: MissionProtocol, vehicle: FakeVehicle) -> None:
