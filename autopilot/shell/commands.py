@@ -158,7 +158,7 @@ class CommandHandler:
         if c == m2.MAV_CMD_DO_SET_MODE:
             return CommandReply(self._set_mode(p[0], p[1], p[2]))
         if c == m2.MAV_CMD_MISSION_START:
-            first = None if _nan(p[0]) or p[0] < 0 else int(p[0])
+            first = None if not math.isfinite(p[0]) or p[0] < 0 else int(p[0])  # NaN, inf: "not given"
             return CommandReply(core.start_mission(first))
         if c == m2.MAV_CMD_NAV_TAKEOFF:
             return CommandReply(self._takeoff(cmd))
@@ -257,7 +257,7 @@ class CommandHandler:
         return self._core.reposition(lat, lon, alt)
 
     def _set_mission_current(self, p1: float) -> CommandReply:
-        if _nan(p1) or p1 < 0 or p1 != int(p1):
+        if not math.isfinite(p1) or p1 < 0 or p1 != int(p1):
             return CommandReply(CommandResult.denied(f"DO_SET_MISSION_CURRENT: invalid item {p1!r}"))
         result = self._core.set_current_item(int(p1))
         reply = CommandReply(result)

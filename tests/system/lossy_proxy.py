@@ -92,6 +92,14 @@ class LossyProxy:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def inject(self, direction: int, data: bytes) -> bool:
+        """Send ``data`` as if it came through the link (UP: to the target from the proxy's own socket; DOWN: to
+        the client, once it has been heard from). False when there is no client yet. Thread-safe (one sendto)."""
+        if direction == DOWN and self._gcs is None:
+            return False
+        self._send(direction, data)
+        return True
+
     # ------------------------------------------------------------------ the thread
     def _send(self, direction: int, data: bytes) -> None:
         with contextlib.suppress(OSError):
