@@ -4,8 +4,8 @@ Used by :class:`groundstation.client.VehicleClient` (its ``upload_mission``, ``d
 ``param_get``, ``param_set``). Every wait is the link's retransmission timeout (:class:`groundstation.rtt.RttEstimator`,
 Jacobson/Karels on the measured round trip, Karn's rule: only requests sent once are timed), not a fixed 250 ms or
 1.5 s, so a fast link is fast and a slow one is not flooded. A transfer gives up when one request went unanswered
-:data:`MAX_RETRIES` times in a row, or when nothing at all came from the vehicle for :data:`LINK_SILENT_S` (it is
-gone: heartbeats come at 1 Hz).
+:data:`MAX_RETRIES` times in a row, when it made no progress for :data:`STALL_S`, or when nothing at all came from
+the vehicle for :data:`LINK_SILENT_S` (it is gone: heartbeats come at 1 Hz).
 
 Mission protocol (mavlink.io "Mission Protocol", "Timeouts and Retries"):
   - upload: the vehicle drives (it requests each item and re-requests a missing one); we answer every request, also
@@ -34,6 +34,8 @@ if TYPE_CHECKING:
 
 MAX_RETRIES = 20
 """Sends of one request without an answer before a transfer gives up (25 % loss each way: 0.44^21 = 3e-8)."""
+STALL_S = 8.0
+"""No progress at all for this long (wall clock): the transfer gives up, whatever the retries."""
 LINK_SILENT_S = 5.0
 """Nothing at all from the vehicle for this long (wall clock): it is gone, the transfer gives up."""
 DOWNLOAD_WINDOW = 8
@@ -67,15 +69,22 @@ class _Transfer:
         self.client = client
         self.what = what
         self.retries = 0
-        self.t0 = time.monotonic()
+        self.t0 = self.last_progress_s = time.monotonic()
+
+    def progressed(self) -> None:
+        """An answer that moves the transfer on: the stall timer restarts, the RTO backoff ends."""
+        self.last_progress_s = time.monotonic()
+        self.client.rtt.answered()
 
     def check_alive(self, consecutive: int, waiting_for: str) -> None:
         from groundstation.client import ProtocolTimeoutError
 
-        silent = time.monotonic() - self.client.last_rx_s
-        if consecutive > MAX_RETRIES or silent > LINK_SILENT_S:
+        now = time.monotonic()
+        silent = now - self.client.last_rx_s
+        stalled = now - self.last_progress_s
+        if consecutive > MAX_RETRIES or silent > LINK_SILENT_S or stalled > STALL_S:
             why = (f"nothing from the vehicle for {silent:.1f} s" if silent > LINK_SILENT_S
-                   else f"{MAX_RETRIES} retries")
+                   else f"{stalled:.1f} s without progress" if stalled > STALL_S else f"{MAX_RETRIES} retries")
             self.finish()
             raise ProtocolTimeoutError(f"{self.what}: no {waiting_for} after {why} "
                                        f"(RTO {1e3 * self.client.rtt.rto_s:.0f} ms; {self.retries} retries in all)")
@@ -140,7 +149,7 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
         if msg.seq >= count:
             continue  # not ours to answer; the vehicle will time out or re-request
         quiet = 0
-        client.rtt.answered()
+        tr.progressed()
         send(msg.seq, msg.get_type() == "MISSION_REQUEST")
         if msg.seq > highest:
             highest = msg.seq
@@ -246,7 +255,7 @@ def param_list(client: VehicleClient, progress: Callable[[int, int], None] | Non
             if 0 <= p.index < msg.param_count and p.index not in got:
                 got[p.index] = p
                 quiet = 0
-                client.rtt.answered()
+                tr.progressed()
                 if progress is not None:
                     progress(len(got), total)
             continue
@@ -272,7 +281,8 @@ def param_exchange(client: VehicleClient, what: str, send: Callable[[], None], m
         if attempt:
             tr.retries += 1
             client.rtt.timed_out()
-            if time.monotonic() - client.last_rx_s > LINK_SILENT_S:
+            now = time.monotonic()
+            if now - client.last_rx_s > LINK_SILENT_S or now - tr.t0 > STALL_S:
                 break
         t = time.monotonic()
         send()

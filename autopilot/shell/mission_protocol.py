@@ -19,7 +19,8 @@ Upload (GCS -> vehicle):
     then MISSION_ACK ACCEPTED. If the callback raises MissionItemError, its result is sent instead and
     the old mission stays.
   - No answer within the retransmission timeout -> the request is resent, at most ``max_retries`` (20)
-    times in a row; then the upload is given up (MISSION_ACK OPERATION_CANCELLED, old mission kept). The
+    times in a row and for at most ``stall_timeout_s`` (8 s) without a new item; then the upload is
+    given up (MISSION_ACK OPERATION_CANCELLED, old mission kept). The
     timeout follows the measured round trip of each ground station (:mod:`autopilot.shell.rtt`,
     Jacobson/Karels with Karn's rule: request -> item, for requests sent once), starting from
     ``item_timeout_s`` (0.25 s, SPEC mission.md) for a peer not measured yet, backed off 1.5x per
@@ -106,6 +107,8 @@ DEFAULT_MAX_ITEMS: Final = 10_000
 DEFAULT_REREQUEST_HOLDOFF_S: Final = 0.05
 DEFAULT_MIN_RTO_S: Final = 0.005
 """The shell polls retries on its 5 ms tick: a shorter timeout would not be kept anyway."""
+DEFAULT_STALL_TIMEOUT_S: Final = 8.0
+"""An upload without a new item for this long is given up, whatever the retries (a ground station gone)."""
 DEFAULT_MAX_RTO_S: Final = 1.5
 """The longest wait for an item (the mission protocol's 1500 ms default timeout)."""
 MAX_PEERS_MEASURED: Final = 16
@@ -151,6 +154,7 @@ class _Upload:
     count: int
     last_request_s: float
     rtt: RttEstimator
+    last_item_s: float
     items: list[MissionItem] = field(default_factory=list)
     retries: int = 0
     """Sends of the pending request after the first (reset when its item arrives)."""
@@ -212,6 +216,7 @@ class MissionProtocol:
         rerequest_holdoff_s: float = DEFAULT_REREQUEST_HOLDOFF_S,
         min_rto_s: float = DEFAULT_MIN_RTO_S,
         max_rto_s: float = DEFAULT_MAX_RTO_S,
+        stall_timeout_s: float = DEFAULT_STALL_TIMEOUT_S,
     ) -> None:
         if not (math.isfinite(item_timeout_s) and item_timeout_s > 0):
             raise ValueError(f"item_timeout_s must be > 0, got {item_timeout_s!r}")
@@ -234,6 +239,7 @@ class MissionProtocol:
         self.max_items = max_items
         self.rerequest_holdoff_s = rerequest_holdoff_s
         self.min_rto_s = min_rto_s
+        self.stall_timeout_s = stall_timeout_s
         self.max_rto_s = max(max_rto_s, item_timeout_s)
         self._rtts: dict[_Owner, RttEstimator] = {}
         self._upload: _Upload | None = None
@@ -291,7 +297,7 @@ class MissionProtocol:
         up = self._upload
         if up is None or now_s - up.last_request_s < up.rtt.rto_s:
             return []
-        if up.retries >= self.max_retries:
+        if up.retries >= self.max_retries or now_s - up.last_item_s >= self.stall_timeout_s:
             return self._give_up(up)
         up.retries += 1
         up.rtt.timed_out()
@@ -302,7 +308,8 @@ class MissionProtocol:
         up = self._upload
         if up is None:
             return []
-        if now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.max_rto_s:
+        if (now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.max_rto_s
+                and now_s - up.last_item_s < self.stall_timeout_s + self.max_rto_s):
             return []
         return self._give_up(up)
 
@@ -338,7 +345,8 @@ class MissionProtocol:
             log.info("mission cleared by an upload of 0 items from %s", owner)
             return [self._ack(owner, MissionResult.ACCEPTED)]
         self._completed = None
-        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self._estimator(owner))
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self._estimator(owner),
+                               last_item_s=now_s)
         return [self._request(self._upload, now_s)]
 
     def _handle_item(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -354,6 +362,7 @@ class MissionProtocol:
         if up.retries == 0:  # the answer to a request sent once (Karn's rule)
             up.rtt.sample(now_s - up.last_request_s)
         up.rtt.answered()
+        up.last_item_s = now_s
         try:
             if msg.get_type() == "MISSION_ITEM":
                 item = MissionItem.from_float_message(msg)

@@ -213,9 +213,9 @@ def test_upload_to_a_silent_vehicle_gives_up_after_the_retries(vehicle: Scripted
     vehicle.silent_mission = True
     with VehicleClient(vehicle.url) as client:
         client.connect(5.0)
-        with pytest.raises(ProtocolTimeoutError, match="MISSION_COUNT after 5 retries"):
+        with pytest.raises(ProtocolTimeoutError, match="no MISSION_COUNT answer after .*old mission"):
             client.upload_mission(SQUARE.items)
-    assert len(vehicle.sent_of("MISSION_COUNT")) == 6  # the first and 5 retries
+    assert len(vehicle.sent_of("MISSION_COUNT")) >= 6  # the first and at least 5 retries (backed off, within 8 s)
     deadline = time.monotonic() + 5.0
     while not vehicle.sent_of("MISSION_ACK") and time.monotonic() < deadline:
         time.sleep(0.01)  # the cancel is the client's last datagram: let the vehicle's thread read it

@@ -22,6 +22,7 @@ from autopilot.shell.mission_protocol import (
     DEFAULT_MAX_RETRIES,
     DEFAULT_MAX_RTO_S,
     DEFAULT_MIN_RTO_S,
+    DEFAULT_STALL_TIMEOUT_S,
     MissionProtocol,
 )
 
@@ -232,7 +233,7 @@ def test_duplicate_and_out_of_order_items_are_dropped_and_the_expected_seq_re_re
     assert all(same(a, b) for a, b in zip(vehicle.mission, items, strict=True))
 
 
-def test_stalled_upload_gives_up_after_max_retries_with_backed_off_timeouts_and_keeps_the_old_mission(
+def test_stalled_upload_gives_up_after_the_stall_timeout_with_backed_off_retries_and_keeps_the_old_mission(
     proto: MissionProtocol, vehicle: FakeVehicle
 ) -> None:
     gcs = Gcs("udp:a")
@@ -252,8 +253,10 @@ def test_stalled_upload_gives_up_after_max_retries_with_backed_off_timeouts_and_
                 sent_at.append(t)
             elif msg.get_type() == "MISSION_ACK":
                 result.append((peer, msg))
-    assert len(sent_at) - 1 == DEFAULT_MAX_RETRIES
+    assert 5 <= len(sent_at) - 1 <= DEFAULT_MAX_RETRIES
     assert result and result[0][1].type == MissionResult.OPERATION_CANCELLED
+    # given up at the first retry due after 8 s without a new item
+    assert DEFAULT_STALL_TIMEOUT_S <= t - 10.0 <= DEFAULT_STALL_TIMEOUT_S + DEFAULT_MAX_RTO_S + 0.01
     waits = [b - a for a, b in itertools.pairwise(sent_at)]
     assert all(b >= a - 0.006 for a, b in itertools.pairwise(waits))  # backed off, never shorter
     assert max(waits) <= DEFAULT_MAX_RTO_S + 0.006 and min(waits) >= DEFAULT_MIN_RTO_S
@@ -269,7 +272,7 @@ def test_stalled_upload_does_not_block_another_peer_after_giving_up(proto: Missi
     # b arrives while a's upload is stalled but not yet given up: denied
     expect_ack(proto.handle(b.count(1), b.peer, 1.0), b, MissionResult.DENIED)
     # b arrives after a's upload would have been given up, poll() not having run: a is told, b may upload
-    out = proto.handle(b.count(1), b.peer, 1.0 + (DEFAULT_MAX_RETRIES + 1) * DEFAULT_MAX_RTO_S)
+    out = proto.handle(b.count(1), b.peer, 1.0 + DEFAULT_STALL_TIMEOUT_S + DEFAULT_MAX_RTO_S)
     expect_ack([o for o in out if o[0] == a.peer], a, MissionResult.OPERATION_CANCELLED)
     expect_request([o for o in out if o[0] == b.peer], b, 0)
 
@@ -582,6 +585,18 @@ def test_constructor_checks_its_settings(vehicle: FakeVehicle) -> None:
         MissionProtocol(*args, item_timeout_s=0.0)
     with pytest.raises(ValueError, match="max_items"):
         MissionProtocol(*args, max_items=70000)
+
+
+def test_max_retries_ends_an_upload_before_the_stall_timeout(vehicle: FakeVehicle) -> None:
+    proto = MissionProtocol(SYSID, 1, vehicle.on_mission_replaced, lambda: vehicle.mission, vehicle.on_clear,
+                            vehicle.on_set_current, max_retries=3)
+    gcs = Gcs("udp:a")
+    proto.handle(gcs.count(2), gcs.peer, 0.0)
+    t, requests = 0.0, 0
+    while proto.upload_in_progress:
+        t += 0.005
+        requests += sum(m.get_type() == "MISSION_REQUEST_INT" for _, m in parsed(proto.poll(t)))
+    assert requests == 3 and t < DEFAULT_STALL_TIMEOUT_S
 
 
 def test_custom_retry_settings(vehicle: FakeVehicle) -> None:
