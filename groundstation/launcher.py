@@ -223,8 +223,8 @@ def check_port_free(port: int, what: str) -> None:
             s.bind(("127.0.0.1", port))
         except OSError as exc:
             raise LaunchError(f"UDP port {port} ({what}) is already in use{udp_port_holder(port)}: {exc.strerror}; "
-                              "stop the other stack, or choose other ports (--instance, --sim-port, "
-                              "--gcs-port)") from None
+                              "stop the other stack, or choose other ports (--sim-port, --gcs-port of "
+                              "the launcher, --port and --gcs-port of sitl and autopilot)") from None
 
 
 def _die_with_parent() -> None:
