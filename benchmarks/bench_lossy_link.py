@@ -8,13 +8,19 @@ runs, the median and the worst upload+download time, the retries the client need
 (5 % duplicated, 5 % reordered) 10 of 10 runs complete with a median <= 10 s; at 5 % loss the median within 1.5x
 the lossless one (through the same proxy, loss 0).
 
-    python benchmarks/bench_lossy_link.py [--runs 10] [--items 100] [--losses 0,0.05,0.25]
+With ``--cli`` each run is the CLI itself, as a user runs it (``python -m groundstation --connect URL --json
+mission upload FILE``, then ``mission download FILE``, two processes: start-up and connecting included), and the
+retries are the ones it prints.
+
+    python benchmarks/bench_lossy_link.py [--runs 10] [--items 100] [--losses 0,0.05,0.25] [--cli]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -26,7 +32,14 @@ from lossy_proxy import LossyProxy  # noqa: E402
 
 from groundstation.client import ClientError, VehicleClient  # noqa: E402
 from groundstation.launcher import LaunchConfig, Stack, free_port_base  # noqa: E402
-from groundstation.missionfile import MissionItem, same_items  # noqa: E402
+from groundstation.missionfile import (  # noqa: E402
+    HomePosition,
+    Mission,
+    MissionItem,
+    format_wpl,
+    parse_mission,
+    same_items,
+)
 
 HOME_LAT, HOME_LON = 47.397742, 8.545594
 GOAL_25_MEDIAN_S = 10.0
@@ -61,11 +74,32 @@ def one_run(gcs_port: int, items: list[MissionItem], loss: float, seed: int) -> 
         return not diff, dt, retries, "; ".join(diff[:3])
 
 
+def one_cli_run(gcs_port: int, items: list[MissionItem], loss: float, seed: int, tmp: Path
+                ) -> tuple[bool, float, int, str]:
+    """As :func:`one_run`, with the CLI: two processes, start-up and connecting included."""
+    dup = reorder = 0.05 if loss > 0 else 0.0
+    path, back = tmp / "m.waypoints", tmp / "back.waypoints"
+    path.write_text(format_wpl(Mission(items=tuple(items), home=HomePosition(HOME_LAT, HOME_LON, 488.0))))
+    with LossyProxy(("127.0.0.1", gcs_port), loss=loss, duplicate=dup, reorder=reorder, seed=seed) as proxy:
+        t0 = time.perf_counter()
+        retries = 0
+        for argv in (["mission", "upload", str(path)], ["mission", "download", str(back)]):
+            r = subprocess.run([sys.executable, "-m", "groundstation", "--connect", proxy.url, "--json", *argv],
+                               capture_output=True, text=True, timeout=300)
+            if r.returncode != 0:
+                return False, time.perf_counter() - t0, retries, r.stderr.strip()[-200:]
+            retries += int(json.loads(r.stdout).get("retries", 0))
+        dt = time.perf_counter() - t0
+    diff = same_items(parse_mission(back.read_text(), "wpl", str(back)).items, items)
+    return not diff, dt, retries, "; ".join(diff[:3])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--items", type=int, default=100)
     ap.add_argument("--losses", default="0,0.05,0.25")
+    ap.add_argument("--cli", action="store_true", help="time the CLI processes instead of the client calls")
     args = ap.parse_args()
     losses = [float(x) for x in args.losses.split(",")]
     items = mission(args.items)
@@ -78,7 +112,8 @@ def main() -> int:
             stack.wait_ready()
             port = config.ports(0).gcs_port
             for loss in losses:
-                results = [one_run(port, items, loss, seed) for seed in range(args.runs)]
+                results = [one_cli_run(port, items, loss, seed, Path(tmp)) if args.cli
+                           else one_run(port, items, loss, seed) for seed in range(args.runs)]
                 done = [r for r in results if r[0]]
                 times = [r[1] for r in done]
                 med = statistics.median(times) if times else float("nan")

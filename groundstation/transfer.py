@@ -9,9 +9,10 @@ the vehicle for :data:`LINK_SILENT_S` (it is gone: heartbeats come at 1 Hz).
 
 Mission protocol (mavlink.io "Mission Protocol", "Timeouts and Retries"):
   - upload: the vehicle drives (it requests each item and re-requests a missing one); we answer every request, also
-    repeated ones, and resend MISSION_COUNT or the last item when the vehicle has been quiet for an RTO (a lost
-    request, or our final item's MISSION_ACK was lost: the vehicle ACKs the resent last item again; a duplicate
-    item makes the vehicle re-request at once);
+    repeated ones, and resend MISSION_COUNT or the last item when the vehicle has been quiet for three RTOs (a lost
+    MISSION_COUNT, or our final item's MISSION_ACK was lost: the vehicle ACKs the resent last item again; a
+    duplicate item makes the vehicle re-request at once). No round trip is timed during an upload (a request may
+    be the vehicle's retry: Karn's rule cannot be applied from this side);
   - download: up to :data:`DOWNLOAD_WINDOW` MISSION_REQUEST_INTs are outstanding at once (the vehicle answers each
     request on its own, as for MAVProxy); a missing item is re-requested after one RTO; duplicates and items out of
     order are taken as they come.
@@ -38,6 +39,10 @@ STALL_S = 8.0
 """No progress at all for this long (wall clock): the transfer gives up, whatever the retries."""
 LINK_SILENT_S = 5.0
 """Nothing at all from the vehicle for this long (wall clock): it is gone, the transfer gives up."""
+UPLOAD_QUIET_RTOS = 3.0
+UPLOAD_QUIET_MIN_S = 0.05
+"""During an upload we resend (MISSION_COUNT, or our last item) only after max(0.05 s, 3 RTOs) of silence: the
+vehicle drives the upload and re-requests on its own, sooner."""
 DOWNLOAD_WINDOW = 8
 """Mission items requested at once during a download."""
 PARAM_READ_BATCH = 32
@@ -108,23 +113,26 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
     kinds = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
     sent: dict[int, int] = {}  # seq (-1: MISSION_COUNT) -> sends
     last: tuple[int, bool] = (-1, False)  # what we sent last: (seq, legacy)
-    last_t = time.monotonic()
     highest = -1
     quiet = 0
 
     def send(seq: int, legacy: bool) -> None:
-        nonlocal last, last_t
+        nonlocal last
         if seq < 0:
             client.mav.mission_count_send(ident.sysid, ident.compid, count, MAV_MISSION_TYPE_MISSION)
         else:
             client._send_item(items[seq], seq, legacy)
         sent[seq] = sent.get(seq, 0) + 1
         tr.retries += sent[seq] > 1
-        last, last_t = (seq, legacy), time.monotonic()
+        last = (seq, legacy)
 
     send(-1, False)
     while True:
-        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds), client.rtt.rto_s)
+        # No RTT samples here: a request may be the vehicle's retry, which we cannot tell (Karn). And we wait
+        # UPLOAD_QUIET_RTOS of our RTOs, so the vehicle's own retry comes first: were we to resend items on its
+        # time scale, each side would time the other's timeouts and both RTOs would climb.
+        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds),
+                              max(UPLOAD_QUIET_MIN_S, UPLOAD_QUIET_RTOS * client.rtt.rto_s))
         if msg is None:
             quiet += 1
             if quiet > 1:  # the vehicle retries too: back off only when both stay unanswered
@@ -132,9 +140,6 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
             tr.check_alive(quiet, "MISSION_COUNT answer" if last[0] < 0 else f"answer to item {last[0]}")
             send(*last)
             continue
-        answered = msg.get_type() == "MISSION_ACK" or msg.seq == last[0] + 1
-        if answered and sent.get(last[0]) == 1:  # the answer to a request sent once: a clean sample (Karn)
-            client.rtt.sample(time.monotonic() - last_t)
         if msg.get_type() == "MISSION_ACK":
             if msg.type == MAV_MISSION_ACCEPTED:
                 if highest + 1 >= count:
@@ -222,14 +227,15 @@ def download_mission(client: VehicleClient, progress: Callable[[int, int], None]
                 if progress is not None:
                     progress(len(got), count)
             continue
+        rto = client.rtt.rto_s  # the timeout that just expired (before any backoff)
+        now = time.monotonic()
+        for seq, (sent_t, sends) in sorted(pending.items()):
+            if now - sent_t >= rto:
+                tr.check_alive(sends, f"item {seq}")
+                request(seq)
         if not progressed:  # a whole RTO without any item: back off (random loss alone does not)
             client.rtt.timed_out()
         progressed = False
-        now = time.monotonic()
-        for seq, (sent_t, sends) in sorted(pending.items()):
-            if now - sent_t >= client.rtt.rto_s:
-                tr.check_alive(sends, f"item {seq}")
-                request(seq)
     client.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION)
     tr.finish()
     return [got[i] for i in range(count)]
