@@ -34,7 +34,7 @@ from typing import Any
 from autopilot.flight.core import AutopilotCore, MissionItemReached, ModeChanged, StatusText
 from autopilot.flight.modes import CommandResult, FlightMode, MavSeverity
 from autopilot.hil.records import HilActuatorControls, SimFrame
-from autopilot.mission.items import MissionItem, MissionType, validate_item
+from autopilot.mission.items import MissionItem
 from autopilot.model.params import ParamStore
 from autopilot.shell.commands import CommandHandler
 from autopilot.shell.endpoints import Endpoint, SerialEndpoint, UdpOutEndpoint, UdpServerEndpoint
@@ -43,7 +43,7 @@ from autopilot.shell.mission_protocol import BROADCAST, MissionProtocol
 from autopilot.shell.param_file import save_params
 from autopilot.shell.param_protocol import ParamProtocol
 from autopilot.shell.sim_link import SimLink
-from autopilot.shell.storage import VehicleStorage
+from autopilot.shell.storage import StoredMission, VehicleStorage
 from autopilot.shell.telemetry import MessageFactory, Snapshot
 
 log = logging.getLogger("autopilot")
@@ -137,10 +137,10 @@ class AutopilotShell:
                                         (self.mission_protocol, self.param_protocol), BROADCAST)
         self.dispatcher.on_command = self._invalidate
 
-        self.storage = config.storage
-        self._storage_errors: list[str] = []
-        self._links_seen = -1
-        self._load_storage()
+        self.stored_mission = StoredMission(config.storage, self.report)
+        stored = self.stored_mission.load()
+        if stored:
+            core.set_mission(stored)
 
         self._snap: Snapshot | None = None
         self._snap_key: tuple[int, int] = (-1, -1)
@@ -170,43 +170,11 @@ class AutopilotShell:
     def _invalidate(self) -> None:
         self._epoch += 1
 
-    def _load_storage(self) -> None:
-        """The stored mission, installed now; a bad file: an error (stderr now, STATUSTEXT at each new GCS)."""
-        if self.storage is None:
-            return
-        result = self.storage.load(MissionType.MISSION, validate_item)
-        if result.error is not None:
-            text = f"stored mission unusable, starting empty: {result.error}"
-            log.error("%s", text)
-            self._storage_errors.append(f"Stored mission unusable, mission empty: {result.reason}")
-            return
-        if result.items:
-            self.core.set_mission(result.items)
-            log.info("mission of %d items loaded from %s", len(result.items), result.path)
-
-    def _save_mission(self, items: list[MissionItem]) -> None:
-        if self.storage is None:
-            return
-        try:
-            self.storage.save(MissionType.MISSION, items)
-        except OSError as exc:
-            self.report(MavSeverity.ERROR, f"cannot store the mission in {self.storage.directory}: "
-                                           f"{exc.strerror or exc}")
-
-    def _report_storage_errors(self) -> None:
-        """Repeat storage errors whenever the set of ground-station links grows (a GCS connected)."""
-        n = len(self.hub.links)
-        if n > self._links_seen:
-            for text in self._storage_errors:
-                for m in self.factory.statustext(MavSeverity.ERROR, text):
-                    self.hub.broadcast(m)
-        self._links_seen = n
-
     def _on_mission_replaced(self, items: list[MissionItem]) -> None:
         self.core.set_mission(items)
         self._invalidate()
         log.info("mission of %d items accepted", len(items))
-        self._save_mission(items)
+        self.stored_mission.save(items)
 
     def _get_mission(self) -> list[MissionItem]:
         return list(self.core.mission_items)
@@ -215,7 +183,7 @@ class AutopilotShell:
         self.core.clear_mission()
         self._invalidate()
         log.info("mission cleared")
-        self._save_mission([])
+        self.stored_mission.save([])
 
     def _on_set_current(self, seq: int) -> CommandResult:
         result = self.core.set_current_item(seq)
@@ -316,8 +284,9 @@ class AutopilotShell:
     def tick(self, now: float) -> None:
         """The wall-clock work (see the module docstring)."""
         heartbeat_now = self._flush_events()
-        if self._storage_errors:
-            self._report_storage_errors()
+        for text in self.stored_mission.errors_due(len(self.hub.links)):  # a damaged storage file, for each GCS
+            for m in self.factory.statustext(MavSeverity.ERROR, text):
+                self.hub.broadcast(m)
         snap = self.snapshot()
         st = snap.status
         if st is not None:

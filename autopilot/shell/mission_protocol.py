@@ -71,7 +71,7 @@ from autopilot.mission.items import (
     MissionType,
     validate_item,
 )
-from autopilot.shell.rtt import RttEstimator
+from autopilot.shell.rtt import RttEstimator, RttTable
 
 log = logging.getLogger(__name__)
 
@@ -163,6 +163,13 @@ class _Upload:
     def expected_seq(self) -> int:
         return len(self.items)
 
+    def item_arrived(self, now_s: float) -> None:
+        """The expected item came: time the round trip if its request was sent once (Karn), end the backoff."""
+        if self.retries == 0:
+            self.rtt.sample(now_s - self.last_request_s)
+        self.rtt.answered()
+        self.last_item_s = now_s
+
 
 @dataclass(frozen=True, slots=True)
 class _Completed:
@@ -222,8 +229,6 @@ class MissionProtocol:
             raise ValueError(f"item_timeout_s must be > 0, got {item_timeout_s!r}")
         if max_retries < 0:
             raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
-        if not 0 < min_rto_s <= max_rto_s:
-            raise ValueError(f"need 0 < min_rto_s <= max_rto_s, got {min_rto_s!r}, {max_rto_s!r}")
         if not 1 <= max_items <= 65535:
             raise ValueError(f"max_items must be in 1..65535 (uint16 seq), got {max_items!r}")
         self.sysid = sysid
@@ -238,10 +243,10 @@ class MissionProtocol:
         self.max_retries = max_retries
         self.max_items = max_items
         self.rerequest_holdoff_s = rerequest_holdoff_s
-        self.min_rto_s = min_rto_s
         self.stall_timeout_s = stall_timeout_s
         self.max_rto_s = max(max_rto_s, item_timeout_s)
-        self._rtts: dict[_Owner, RttEstimator] = {}
+        self.rtts = RttTable(item_timeout_s, min_rto_s, self.max_rto_s, MAX_PEERS_MEASURED)
+        """The round-trip estimate of each ground station, keyed (peer, sysid, compid)."""
         self._upload: _Upload | None = None
         self._completed: _Completed | None = None
         self._handlers: dict[str, Callable[[Any, _Owner, float], Outgoing]] = {
@@ -277,21 +282,6 @@ class MissionProtocol:
         return self._expire(now_s)
 
     # ------------------------------------------------------------------ upload
-    def rto_s(self, peer: Hashable, sysid: int, compid: int) -> float:
-        """The retransmission timeout now used for this ground station (``item_timeout_s`` if not measured)."""
-        est = self._rtts.get((peer, sysid, compid))
-        return self.item_timeout_s if est is None else est.rto_s
-
-    def _estimator(self, owner: _Owner) -> RttEstimator:
-        est = self._rtts.pop(owner, None)
-        if est is None:
-            est = RttEstimator(initial_rto_s=self.item_timeout_s, min_rto_s=self.min_rto_s,
-                               max_rto_s=self.max_rto_s, granularity_s=self.min_rto_s)
-        self._rtts[owner] = est  # most recently used last
-        while len(self._rtts) > MAX_PEERS_MEASURED:
-            del self._rtts[next(iter(self._rtts))]
-        return est
-
     def _expire(self, now_s: float) -> Outgoing:
         """poll(): resend the pending request after a timeout, or give up after max_retries."""
         up = self._upload
@@ -345,7 +335,7 @@ class MissionProtocol:
             log.info("mission cleared by an upload of 0 items from %s", owner)
             return [self._ack(owner, MissionResult.ACCEPTED)]
         self._completed = None
-        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self._estimator(owner),
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self.rtts.get(owner),
                                last_item_s=now_s)
         return [self._request(self._upload, now_s)]
 
@@ -359,16 +349,9 @@ class MissionProtocol:
                 up.retries += 1
                 return [self._request(up, now_s)]
             return []
-        if up.retries == 0:  # the answer to a request sent once (Karn's rule)
-            up.rtt.sample(now_s - up.last_request_s)
-        up.rtt.answered()
-        up.last_item_s = now_s
+        up.item_arrived(now_s)
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
-            validate_item(item)
+            item = validate_item(_item_of(msg))
         except MissionItemError as e:
             return self._reject(up, e)
         up.items.append(item)
@@ -392,10 +375,7 @@ class MissionProtocol:
         if done is None or done.owner != owner or int(msg.seq) != done.last_item.seq:
             return []
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
+            item = _item_of(msg)
         except MissionItemError:
             return []
         if not _same_item(item, done.last_item):
@@ -490,6 +470,13 @@ class MissionProtocol:
 
     def _text(self, owner: _Owner, severity: int, text: str) -> tuple[Hashable, mavlink2.MAVLink_message]:
         return (owner[0], statustext(self._mav, severity, text))
+
+
+def _item_of(msg: Any) -> MissionItem:
+    """The item of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float degrees); MissionItemError if bad."""
+    if msg.get_type() == "MISSION_ITEM":
+        return MissionItem.from_float_message(msg)
+    return MissionItem.from_int_message(msg)
 
 
 def _same_item(a: MissionItem, b: MissionItem) -> bool:

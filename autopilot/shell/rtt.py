@@ -14,6 +14,7 @@ request sent again, which gives no sample) or the next sample resets it.
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable
 from dataclasses import dataclass
 
 ALPHA = 1.0 / 8.0
@@ -70,3 +71,27 @@ class RttEstimator:
         """The retransmission timeout now: the initial one until the first sample, then SRTT + max(G, K RTTVAR)."""
         base = self.initial_rto_s if self.srtt_s is None else self.srtt_s + max(self.granularity_s, K * self.rttvar_s)
         return min(self.max_rto_s, max(self.min_rto_s, base) * self._backoff_factor)
+
+
+class RttTable:
+    """One :class:`RttEstimator` per peer (the most recently used ``size`` kept), all with the same settings."""
+
+    def __init__(self, initial_rto_s: float, min_rto_s: float, max_rto_s: float, size: int = 16) -> None:
+        RttEstimator(initial_rto_s, min_rto_s, max_rto_s)  # checks the settings
+        self.initial_rto_s, self.min_rto_s, self.max_rto_s, self.size = initial_rto_s, min_rto_s, max_rto_s, size
+        self._by_peer: dict[Hashable, RttEstimator] = {}
+
+    def get(self, peer: Hashable) -> RttEstimator:
+        """The estimator of ``peer`` (a new one, at ``initial_rto_s``, for a peer not seen yet)."""
+        est = self._by_peer.pop(peer, None)
+        if est is None:
+            est = RttEstimator(self.initial_rto_s, self.min_rto_s, self.max_rto_s, granularity_s=self.min_rto_s)
+        self._by_peer[peer] = est  # most recently used last
+        while len(self._by_peer) > self.size:
+            del self._by_peer[next(iter(self._by_peer))]
+        return est
+
+    def rto_s(self, peer: Hashable) -> float:
+        """The retransmission timeout of ``peer`` now (``initial_rto_s`` if not measured)."""
+        est = self._by_peer.get(peer)
+        return self.initial_rto_s if est is None else est.rto_s

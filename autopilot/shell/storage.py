@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
 import tempfile
@@ -36,7 +37,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
-from autopilot.mission.items import MissionItem, MissionItemError, MissionType
+from autopilot.mission.items import MissionItem, MissionItemError, MissionType, validate_item
+
+log = logging.getLogger("autopilot")
+MAV_SEVERITY_ERROR: Final = 3
 
 FORMAT: Final = "quadpilot-mission-list"
 VERSION: Final = 1
@@ -216,3 +220,47 @@ class VehicleStorage:
         self.directory.mkdir(parents=True, exist_ok=True)
         atomic_write(path, format_list(mission_type, items))
         return path
+
+
+class StoredMission:
+    """The shell's use of a storage for the mission: loaded once at start, saved on every change, and what was
+    wrong with a damaged file kept to be repeated (STATUSTEXT) to every ground station that connects.
+
+    ``report(severity, text)``: a failed save (stderr and STATUSTEXT, the shell's report).
+    """
+
+    def __init__(self, storage: VehicleStorage | None, report: Callable[[int, str], None]) -> None:
+        self.storage = storage
+        self._report = report
+        self.errors: list[str] = []
+        """STATUSTEXT texts for ground stations (a damaged file at start)."""
+        self._links_seen = -1
+
+    def errors_due(self, links: int) -> list[str]:
+        """:attr:`errors`, when the number of ground-station links grew since the last call (one connected)."""
+        due = self.errors if links > self._links_seen else []
+        self._links_seen = links
+        return due
+
+    def load(self) -> tuple[MissionItem, ...]:
+        """The stored mission (validated; empty if none, or if the file is damaged: then logged and kept in
+        :attr:`errors`)."""
+        if self.storage is None:
+            return ()
+        result = self.storage.load(MissionType.MISSION, validate_item)
+        if result.error is not None:
+            log.error("stored mission unusable, starting empty: %s", result.error)
+            self.errors.append(f"Stored mission unusable, mission empty: {result.reason}")
+            return ()
+        if result.items:
+            log.info("mission of %d items loaded from %s", len(result.items), result.path)
+        return result.items
+
+    def save(self, items: Sequence[MissionItem]) -> None:
+        if self.storage is None:
+            return
+        try:
+            self.storage.save(MissionType.MISSION, items)
+        except OSError as exc:
+            self._report(MAV_SEVERITY_ERROR, f"cannot store the mission in {self.storage.directory}: "
+                                             f"{exc.strerror or exc}")

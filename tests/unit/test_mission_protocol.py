@@ -190,15 +190,15 @@ def test_lost_item_is_re_requested_after_the_timeout_and_the_upload_completes(
     gcs = Gcs("udp:a")
     items = waypoints(3)
     proto.handle(gcs.count(3), gcs.peer, 0.0)
-    assert proto.rto_s(gcs.peer, gcs.sysid, gcs.compid) == 0.25  # not measured yet: the spec's 250 ms
+    assert proto.rtts.rto_s((gcs.peer, gcs.sysid, gcs.compid)) == 0.25  # not measured yet: the spec's 250 ms
     expect_request(proto.handle(gcs.item(items[0]), gcs.peer, 0.05), gcs, 1)
     # the 50 ms round trip was measured: RTO = SRTT + 4 RTTVAR = 0.05 + 4 * 0.025 (RFC 6298)
-    rto = proto.rto_s(gcs.peer, gcs.sysid, gcs.compid)
+    rto = proto.rtts.rto_s((gcs.peer, gcs.sysid, gcs.compid))
     assert rto == pytest.approx(0.15)
     # GIVEN the answer to request 1 is lost
     assert proto.poll(0.05 + rto - 0.001) == []
     expect_request(proto.poll(0.05 + rto + 0.001), gcs, 1)  # WHEN the timeout passes THEN the seq is asked again
-    backed_off = proto.rto_s(gcs.peer, gcs.sysid, gcs.compid)
+    backed_off = proto.rtts.rto_s((gcs.peer, gcs.sysid, gcs.compid))
     assert backed_off == pytest.approx(1.5 * rto)  # AND the next wait is longer
     assert proto.poll(0.05 + rto + backed_off) == []  # the retry restarted the timer
     expect_request(proto.handle(gcs.item(items[1]), gcs.peer, 0.45), gcs, 2)
