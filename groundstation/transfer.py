@@ -11,8 +11,8 @@ Mission protocol (mavlink.io "Mission Protocol", "Timeouts and Retries"):
   - upload: the vehicle drives (it requests each item and re-requests a missing one); we answer every request, also
     repeated ones, and resend MISSION_COUNT or the last item when the vehicle has been quiet for three RTOs (a lost
     MISSION_COUNT, or our final item's MISSION_ACK was lost: the vehicle ACKs the resent last item again; a
-    duplicate item makes the vehicle re-request at once). No round trip is timed during an upload (a request may
-    be the vehicle's retry: Karn's rule cannot be applied from this side);
+    duplicate item makes the vehicle re-request at once). The only round trip timed is MISSION_COUNT -> request 0
+    (a later request may be the vehicle's retry: Karn's rule cannot be applied from this side);
   - download: up to :data:`DOWNLOAD_WINDOW` MISSION_REQUEST_INTs are outstanding at once (the vehicle answers each
     request on its own, as for MAVProxy); a missing item is re-requested after one RTO; duplicates and items out of
     order are taken as they come.
@@ -127,10 +127,9 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
         last = (seq, legacy)
 
     send(-1, False)
+    t_count = time.monotonic()
     while True:
-        # No RTT samples here: a request may be the vehicle's retry, which we cannot tell (Karn). And we wait
-        # UPLOAD_QUIET_RTOS of our RTOs, so the vehicle's own retry comes first: were we to resend items on its
-        # time scale, each side would time the other's timeouts and both RTOs would climb.
+        # UPLOAD_QUIET_RTOS: the vehicle's own retry comes first (else each side would time the other's timeouts)
         msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds),
                               max(UPLOAD_QUIET_MIN_S, UPLOAD_QUIET_RTOS * client.rtt.rto_s))
         if msg is None:
@@ -153,6 +152,10 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
                                last[0] if last[0] >= 0 else None)
         if msg.seq >= count:
             continue  # not ours to answer; the vehicle will time out or re-request
+        if msg.seq == 0 and sent.get(-1) == 1 and 0 not in sent:  # MISSION_COUNT sent once -> request 0 ...
+            dt = time.monotonic() - t_count
+            if dt < client.rtt.rto_s:  # ... unless it is the vehicle's retry, an RTO later
+                client.rtt.sample(dt)
         quiet = 0
         tr.progressed()
         send(msg.seq, msg.get_type() == "MISSION_REQUEST")

@@ -60,6 +60,6 @@ def test_the_cli_says_how_many_retries_it_needed(stack: Stack, tmp_path: Path) -
         down = cli("mission", "download", str(tmp_path / "back.waypoints"))
     pattern = r"\((\d+) retr(y|ies), RTT ([0-9.]+ ms|not measured), [0-9.]+ s\)"
     assert re.search(pattern, up) and re.search(pattern, down), (up, down)
-    assert "RTT not measured" not in down, down  # a download times its requests
+    assert "RTT not measured" not in down, down  # a download times its requests (an upload maybe not: lost)
     back = parse_mission((tmp_path / "back.waypoints").read_text(), "wpl", "back")
     assert same_items(back.items, mission(30)) == []
