@@ -113,8 +113,7 @@ def upload_mission(client: VehicleClient, items: Sequence[MissionItem],
     kinds = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
     sent: dict[int, int] = {}  # seq (-1: MISSION_COUNT) -> sends
     last: tuple[int, bool] = (-1, False)  # what we sent last: (seq, legacy)
-    highest = -1
-    quiet = 0
+    highest, quiet = -1, 0
 
     def send(seq: int, legacy: bool) -> None:
         nonlocal last
