@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from autopilot.model.params import ParamStore
     from autopilot.shell.loop import AutopilotShell, ShellConfig
     from autopilot.shell.signing import SigningManager
+    from autopilot.shell.storage import VehicleStorage
 
 PROG = "python -m autopilot"
 log = logging.getLogger("autopilot")
@@ -133,7 +134,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--airframe", type=Path, default=None, metavar="FILE",
                    help="airframe TOML (the nominal model; default: the paper's quad_x_paper)")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameter file: loaded at start if it exists, rewritten (atomically) on every PARAM_SET")
+                   help="parameter file: loaded at start if it exists, rewritten (atomically) on every PARAM_SET "
+                        "(default with --storage: DIR/params.params); without --storage, uploaded missions are "
+                        "kept beside it as STEM.mission.json")
+    p.add_argument("--storage", type=Path, default=None, metavar="DIR",
+                   help="this vehicle's storage: parameters (params.params, unless --params) and uploaded "
+                        "missions (mission.json), kept across restarts; created if missing (default: none, "
+                        "unless --params)")
     p.add_argument("--mission", type=Path, default=None, metavar="FILE",
                    help="load this mission at start (QGC WPL 110 .waypoints; every line is an item)")
     p.add_argument("--script", type=Path, default=None, metavar="FILE",
@@ -193,12 +200,13 @@ def run(args: argparse.Namespace) -> int:
     from autopilot.shell.endpoints import EndpointError
     from autopilot.shell.loop import AutopilotShell, FrameHook
 
+    storage, args.params = _storage(args.storage, args.params)
     core, store = _build_core(args)
     signing = _signing_manager(args)
     before_step: FrameHook | None = None
     if args.mission is not None or args.script is not None:
         before_step = _scripted_start(core, args.mission, args.script)
-    config = _shell_config(args)
+    config = _shell_config(args, storage)
     if args.pin_cpu is not None:
         _pin_cpu(args.pin_cpu)
     try:
@@ -254,7 +262,7 @@ def _signing_manager(args: argparse.Namespace) -> SigningManager:
         raise UsageError(f"argument --signing-key-file: {exc}") from None
 
 
-def _shell_config(args: argparse.Namespace) -> ShellConfig:
+def _shell_config(args: argparse.Namespace, storage: VehicleStorage | None) -> ShellConfig:
     """The I/O shell's addresses and timeouts: ARCHITECTURE.md's defaults for instance N, or the options'."""
     from autopilot.shell.loop import ShellConfig
 
@@ -268,6 +276,7 @@ def _shell_config(args: argparse.Namespace) -> ShellConfig:
             args.gcs_port if args.gcs_port is not None else GCS_SERVER_PORT_BASE + GCS_SERVER_PORT_STEP * n),
         serial=args.serial,
         params_path=args.params,
+        storage=storage,
         stall_timeout_s=args.stall_timeout,
     )
 
@@ -309,6 +318,22 @@ def _serve(shell: AutopilotShell) -> None:
                  "rejected by signing %d",
                  s.frames, s.repeats, s.resets, s.core_errors, cpu_s, per_frame_us,
                  shell.dispatcher.commands_acked, t.messages, t.bad_data, t.unknown, t.foreign, t.signing_rejected)
+
+
+def _storage(directory: Path | None, params: Path | None) -> tuple[VehicleStorage | None, Path | None]:
+    """The vehicle's storage and parameter file from ``--storage`` and ``--params`` (see their help)."""
+    from autopilot.shell.storage import PARAMS_FILE_NAME, VehicleStorage
+
+    if directory is None:
+        return (None if params is None else VehicleStorage.beside_params(params)), params
+    if directory.exists() and not directory.is_dir():
+        raise UsageError(f"argument --storage: {directory} exists and is not a directory")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"argument --storage: cannot create {directory}: {exc.strerror or exc}") from None
+    log.info("storage: %s", directory)
+    return VehicleStorage(directory), params if params is not None else directory / PARAMS_FILE_NAME
 
 
 def _scripted_start(core: AutopilotCore, mission: Path | None, script: Path | None) -> ScriptedStart:

@@ -208,7 +208,7 @@ class CommandHandler:
         if c == m2.MAV_CMD_DO_SET_MODE:
             return self._decode_set_mode(p[0], p[1], p[2])
         if c == m2.MAV_CMD_MISSION_START:
-            return StartMission(None if _nan(p[0]) or p[0] < 0 else int(p[0]))
+            return StartMission(None if not math.isfinite(p[0]) or p[0] < 0 else int(p[0]))  # NaN, inf: not given
         if c == m2.MAV_CMD_NAV_TAKEOFF:
             return self._decode_takeoff(cmd)
         if c == m2.MAV_CMD_NAV_LAND:
@@ -298,7 +298,7 @@ class CommandHandler:
         return target
 
     def _set_mission_current(self, p1: float) -> CommandReply:
-        if _nan(p1) or p1 < 0 or p1 != int(p1):
+        if not math.isfinite(p1) or p1 < 0 or p1 != int(p1):
             return CommandReply(CommandResult.denied(_BAD, f"DO_SET_MISSION_CURRENT: invalid item {p1!r}"))
         result = self._core.apply(SetCurrentItem(int(p1)))
         reply = CommandReply(result)

@@ -43,6 +43,7 @@ from autopilot.shell.mission_protocol import BROADCAST, MissionProtocol
 from autopilot.shell.param_file import save_params
 from autopilot.shell.param_protocol import ParamProtocol
 from autopilot.shell.sim_link import SimLink
+from autopilot.shell.storage import StoredMission, VehicleStorage
 from autopilot.shell.telemetry import MessageFactory, Snapshot
 
 log = logging.getLogger("autopilot")
@@ -65,6 +66,8 @@ class ShellConfig:
     """The UDP server port; None = no server."""
     serial: tuple[str, int] | None = None
     params_path: Path | None = None
+    storage: VehicleStorage | None = None
+    """Where missions are kept across restarts (:mod:`autopilot.shell.storage`); None = not kept."""
     stall_timeout_s: float = 1.0
     tick_interval_s: float = 0.005
     heartbeat_interval_s: float = 1.0
@@ -146,6 +149,11 @@ class AutopilotShell:
                                         (self.mission_protocol, self.param_protocol), BROADCAST)
         self.dispatcher.on_command = self._invalidate
 
+        self.stored_mission = StoredMission(config.storage, self.report)
+        stored = self.stored_mission.load()
+        if stored:
+            core.set_mission(stored)
+
         self._snap: Snapshot | None = None
         self._snap_key: tuple[int, int] = (-1, -1)
         self._epoch = 0
@@ -178,6 +186,7 @@ class AutopilotShell:
         self.core.set_mission(items)
         self._invalidate()
         log.info("mission of %d items accepted", len(items))
+        self.stored_mission.save(items)
 
     def _get_mission(self) -> list[MissionItem]:
         return list(self.core.mission_items)
@@ -186,6 +195,7 @@ class AutopilotShell:
         self.core.clear_mission()
         self._invalidate()
         log.info("mission cleared")
+        self.stored_mission.save([])
 
     def _on_set_current(self, seq: int) -> CommandResult:
         result = self.core.set_current_item(seq)
@@ -286,6 +296,9 @@ class AutopilotShell:
     def tick(self, now: float) -> None:
         """The wall-clock work (see the module docstring)."""
         heartbeat_now = self._flush_events()
+        for text in self.stored_mission.errors_due(len(self.hub.links)):  # a damaged storage file, for each GCS
+            for m in self.factory.statustext(MavSeverity.ERROR, text):
+                self.hub.broadcast(m)
         snap = self.snapshot()
         st = snap.status
         if st is not None:

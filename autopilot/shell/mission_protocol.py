@@ -11,15 +11,21 @@ Upload (GCS -> vehicle):
     order, always with MISSION_REQUEST_INT (MAVSDK refuses MISSION_REQUEST from non-ArduPilot
     vehicles; MAVProxy answers both); MISSION_ITEM_INT and legacy MISSION_ITEM both accepted.
   - An out-of-sequence or duplicate item is dropped and the expected seq re-requested at once, unless
-    it was requested less than ``rerequest_holdoff_s`` ago (a late duplicate of the previous item
-    would otherwise double every later request); the timeout retry covers that case.
+    it was requested less than half an RTO (at most ``rerequest_holdoff_s``) ago (a late duplicate of the
+    previous item would otherwise double every later request); the timeout retry covers that case.
   - Each item is validated (:func:`autopilot.mission.items.validate_item`); a rejection sends
     MISSION_ACK with the specific MAV_MISSION_RESULT (plus a STATUSTEXT naming it) and ends the upload.
   - Items are staged; ``on_mission_replaced(items)`` is called only after the last one is accepted,
     then MISSION_ACK ACCEPTED. If the callback raises MissionItemError, its result is sent instead and
     the old mission stays.
-  - No answer within ``item_timeout_s`` (0.25 s) -> the request is resent, at most ``max_retries`` (5)
-    times; then the upload is given up (MISSION_ACK OPERATION_CANCELLED, old mission kept).
+  - No answer within the retransmission timeout -> the request is resent, at most ``max_retries`` (20)
+    times in a row and for at most ``stall_timeout_s`` (8 s) without a new item; then the upload is
+    given up (MISSION_ACK OPERATION_CANCELLED, old mission kept). The
+    timeout follows the measured round trip of each ground station (:mod:`autopilot.shell.rtt`,
+    Jacobson/Karels with Karn's rule: request -> item, for requests sent once), starting from
+    ``item_timeout_s`` (0.25 s, SPEC mission.md) for a peer not measured yet, backed off 1.5x per
+    unanswered request until an item comes, within [``min_rto_s``, ``max_rto_s``]. At 25 % loss each way
+    one request fails with probability 0.44: 5 retries would lose one upload in two; 20 lose one in 10^7.
   - A repeated MISSION_COUNT from the uploading peer restarts the upload (MAVSDK resends it).
   - The final item resent after completion (our ACK was lost) -> MISSION_ACK ACCEPTED again.
   - MISSION_ACK with an error type from the uploader cancels the upload (old mission kept), no reply.
@@ -66,6 +72,7 @@ from autopilot.mission.items import (
     MissionType,
     validate_item,
 )
+from autopilot.shell.rtt import RttEstimator, RttTable
 
 log = logging.getLogger(__name__)
 
@@ -96,9 +103,17 @@ STATUSTEXT_MAX_LEN: Final = 50
 
 DEFAULT_ITEM_TIMEOUT_S: Final = 0.25
 """SPEC mission.md: 250 ms per item request."""
-DEFAULT_MAX_RETRIES: Final = 5
+DEFAULT_MAX_RETRIES: Final = 20
 DEFAULT_MAX_ITEMS: Final = 10_000
 DEFAULT_REREQUEST_HOLDOFF_S: Final = 0.05
+DEFAULT_MIN_RTO_S: Final = 0.005
+"""The shell polls retries on its 5 ms tick: a shorter timeout would not be kept anyway."""
+DEFAULT_STALL_TIMEOUT_S: Final = 8.0
+"""An upload without a new item for this long is given up, whatever the retries (a ground station gone)."""
+DEFAULT_MAX_RTO_S: Final = 1.5
+"""The longest wait for an item (the mission protocol's 1500 ms default timeout)."""
+MAX_PEERS_MEASURED: Final = 16
+"""Round-trip estimates kept (per ground station; the oldest is forgotten)."""
 
 
 class SetCurrentVerdict(Protocol):
@@ -139,12 +154,22 @@ class _Upload:
     owner: _Owner
     count: int
     last_request_s: float
+    rtt: RttEstimator
+    last_item_s: float
     items: list[MissionItem] = field(default_factory=list)
     retries: int = 0
+    """Sends of the pending request after the first (reset when its item arrives)."""
 
     @property
     def expected_seq(self) -> int:
         return len(self.items)
+
+    def item_arrived(self, now_s: float) -> None:
+        """The expected item came: time the round trip if its request was sent once (Karn), end the backoff."""
+        if self.retries == 0:
+            self.rtt.sample(now_s - self.last_request_s)
+        self.rtt.answered()
+        self.last_item_s = now_s
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,6 +222,9 @@ class MissionProtocol:
         max_retries: int = DEFAULT_MAX_RETRIES,
         max_items: int = DEFAULT_MAX_ITEMS,
         rerequest_holdoff_s: float = DEFAULT_REREQUEST_HOLDOFF_S,
+        min_rto_s: float = DEFAULT_MIN_RTO_S,
+        max_rto_s: float = DEFAULT_MAX_RTO_S,
+        stall_timeout_s: float = DEFAULT_STALL_TIMEOUT_S,
     ) -> None:
         if not (math.isfinite(item_timeout_s) and item_timeout_s > 0):
             raise ValueError(f"item_timeout_s must be > 0, got {item_timeout_s!r}")
@@ -216,6 +244,10 @@ class MissionProtocol:
         self.max_retries = max_retries
         self.max_items = max_items
         self.rerequest_holdoff_s = rerequest_holdoff_s
+        self.stall_timeout_s = stall_timeout_s
+        self.max_rto_s = max(max_rto_s, item_timeout_s)
+        self.rtts = RttTable(item_timeout_s, min_rto_s, self.max_rto_s, MAX_PEERS_MEASURED)
+        """The round-trip estimate of each ground station, keyed (peer, sysid, compid)."""
         self._upload: _Upload | None = None
         self._completed: _Completed | None = None
         self._handlers: dict[str, Callable[[Any, _Owner, float], Outgoing]] = {
@@ -254,11 +286,12 @@ class MissionProtocol:
     def _expire(self, now_s: float) -> Outgoing:
         """poll(): resend the pending request after a timeout, or give up after max_retries."""
         up = self._upload
-        if up is None or now_s - up.last_request_s < self.item_timeout_s:
+        if up is None or now_s - up.last_request_s < up.rtt.rto_s:
             return []
-        if up.retries >= self.max_retries:
+        if up.retries >= self.max_retries or now_s - up.last_item_s >= self.stall_timeout_s:
             return self._give_up(up)
         up.retries += 1
+        up.rtt.timed_out()
         return [self._request(up, now_s)]
 
     def _give_up_if_dead(self, now_s: float) -> Outgoing:
@@ -266,7 +299,8 @@ class MissionProtocol:
         up = self._upload
         if up is None:
             return []
-        if now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.item_timeout_s:
+        if (now_s - up.last_request_s < (self.max_retries - up.retries + 1) * self.max_rto_s
+                and now_s - up.last_item_s < self.stall_timeout_s + self.max_rto_s):
             return []
         return self._give_up(up)
 
@@ -302,7 +336,8 @@ class MissionProtocol:
             log.info("mission cleared by an upload of 0 items from %s", owner)
             return [self._ack(owner, MissionResult.ACCEPTED)]
         self._completed = None
-        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s)
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, rtt=self.rtts.get(owner),
+                               last_item_s=now_s)
         return [self._request(self._upload, now_s)]
 
     def _handle_item(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -311,15 +346,13 @@ class MissionProtocol:
             return self._maybe_reack(msg, owner)
         seq = int(msg.seq)
         if seq != up.expected_seq:
-            if now_s - up.last_request_s >= self.rerequest_holdoff_s:
+            if now_s - up.last_request_s >= min(self.rerequest_holdoff_s, 0.5 * up.rtt.rto_s):
+                up.retries += 1
                 return [self._request(up, now_s)]
             return []
+        up.item_arrived(now_s)
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
-            validate_item(item)
+            item = validate_item(_item_of(msg))
         except MissionItemError as e:
             return self._reject(up, e)
         up.items.append(item)
@@ -343,10 +376,7 @@ class MissionProtocol:
         if done is None or done.owner != owner or int(msg.seq) != done.last_item.seq:
             return []
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
+            item = _item_of(msg)
         except MissionItemError:
             return []
         if not _same_item(item, done.last_item):
@@ -441,6 +471,13 @@ class MissionProtocol:
 
     def _text(self, owner: _Owner, severity: int, text: str) -> tuple[Hashable, mavlink2.MAVLink_message]:
         return (owner[0], statustext(self._mav, severity, text))
+
+
+def _item_of(msg: Any) -> MissionItem:
+    """The item of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float degrees); MissionItemError if bad."""
+    if msg.get_type() == "MISSION_ITEM":
+        return MissionItem.from_float_message(msg)
+    return MissionItem.from_int_message(msg)
 
 
 def _same_item(a: MissionItem, b: MissionItem) -> bool:
