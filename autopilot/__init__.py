@@ -18,3 +18,7 @@ I/O shell (thin): shell/ (simulator link, MAVLink endpoints, the mission/paramet
 May import: the standard library, numpy, scipy, pymavlink (pymavlink only in hil.codec and shell/).
 Never imports sitl or groundstation: the flight stack does not depend on its simulator.
 """
+
+from autopilot import native as _native
+
+_native.install()

@@ -11,3 +11,7 @@ I/O shell: lockstep (the UDP lockstep server, pacing, stall reports) and __main_
 May import: the standard library, numpy, scipy, matplotlib (figures), pymavlink, and the autopilot's
 pure modules (never ``autopilot.shell`` or ``autopilot.__main__``). Never imports groundstation.
 """
+
+from autopilot import native as _native
+
+_native.install()

@@ -143,15 +143,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="write digests.json")
     parser.add_argument("--keep", type=Path, help="keep the frame logs in this folder")
+    parser.add_argument("--only", action="append", choices=sorted(FLIGHTS), help="fly only this flight (repeatable)")
     args = parser.parse_args()
     if args.keep:
         args.keep.mkdir(parents=True, exist_ok=True)
-        digests = fly_all(args.keep)
+        digests = fly_all(args.keep, args.only)
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            digests = fly_all(Path(tmp))
+            digests = fly_all(Path(tmp), args.only)
     print(json.dumps(digests, indent=2))
     if args.write:
+        if args.only:
+            parser.error("--write needs every flight (no --only)")
         DIGESTS.write_text(json.dumps(digests, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
 
