@@ -31,9 +31,21 @@ from pathlib import Path
 from types import ModuleType
 
 COMPILED_MODULES: tuple[str, ...] = (
+    # the plant (the simulator's per-frame cost)
     "sitl.physics.dynamics",
     "sitl.physics.sensors",
     "sitl.physics.wind",
+    "sitl.physics.plant",
+    "sitl.hil_frames",
+    # the lockstep frames on both sides
+    "autopilot.hil.codec",
+    # the flight stack's per-frame math (protocol and record modules stay pure: mypyc compiles neither
+    # typing.Protocol classes that must stay runtime-checkable nor the fast-init records)
+    "autopilot.model.frames",
+    "autopilot.control.feedback_linearization",
+    "autopilot.control.adaptive",
+    "autopilot.control.geometric",
+    "autopilot.control.mixer",
 )
 """Compiled by mypyc when built; dotted names (setup.py reads this tuple)."""
 
