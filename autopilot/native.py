@@ -33,14 +33,16 @@ from types import ModuleType
 COMPILED_MODULES: tuple[str, ...] = (
     # the plant (the simulator's per-frame cost)
     "sitl.physics.dynamics",
+    "sitl.physics.aero",
     "sitl.physics.sensors",
     "sitl.physics.wind",
-    "sitl.physics.plant",
     "sitl.hil_frames",
     # the lockstep frames on both sides
     "autopilot.hil.codec",
-    # the flight stack's per-frame math (protocol and record modules stay pure: mypyc compiles neither
-    # typing.Protocol classes that must stay runtime-checkable nor the fast-init records)
+    # the flight stack's per-frame math. Left pure on purpose: modules with typing.Protocol classes that
+    # must stay runtime-checkable, the fast-init records, and validated configs (sitl.physics.plant's
+    # PlantConfig: compiled, a wrong type raises a TypeError that does not name the field, before the
+    # config's own check can)
     "autopilot.model.frames",
     "autopilot.control.feedback_linearization",
     "autopilot.control.adaptive",
