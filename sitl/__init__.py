@@ -13,3 +13,7 @@ May import: the standard library, numpy, scipy, matplotlib (figures), rich (tabl
 (the sweep driver only), and the autopilot's
 pure modules (never ``autopilot.shell`` or ``autopilot.__main__``). Never imports groundstation.
 """
+
+from autopilot import native as _native
+
+_native.install()
