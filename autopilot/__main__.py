@@ -10,6 +10,10 @@ Endpoints and numbering (ARCHITECTURE.md, processes and links), instance N (defa
 - UDP server on ``BIND:5760+10N`` (``--gcs-port P``; 0 = any free port, logged; ``--no-gcs-server``);
 - ``--serial DEVICE[:BAUD]`` (default 57600 baud).
 
+``--personality px4|generic`` (default ``px4``): the MAVLink identity ground stations see
+(:mod:`autopilot.shell.personality`): ``px4`` is what QGroundControl's PX4 plugin flies; ``generic`` is
+``MAV_AUTOPILOT_GENERIC``.
+
 MAVLink 2 message signing is off unless a key is given (``--signing-key``, ``--signing-key-file``, or
 SETUP_SIGNING on a secure link); what it does is described in :mod:`autopilot.shell.signing`.
 
@@ -128,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local address of the ground-station sockets (default 127.0.0.1)")
     p.add_argument("--serial", type=_serial, default=None, metavar="DEVICE[:BAUD]",
                    help="a serial MAVLink endpoint (pyserial; default 57600 baud)")
+    p.add_argument("--personality", choices=("px4", "generic"), default="px4",
+                   help="MAVLink identity: px4 (default; QGroundControl's PX4 plugin: modes, guided actions, "
+                        "Start Mission) or generic (MAV_AUTOPILOT_GENERIC)")
     p.add_argument("--controller", default="fl", metavar="NAME",
                    help="the position/attitude controller: fl (feedback linearization, default), adaptive, geometric")
     p.add_argument("--airframe", type=Path, default=None, metavar="FILE",
@@ -257,6 +264,7 @@ def _signing_manager(args: argparse.Namespace) -> SigningManager:
 def _shell_config(args: argparse.Namespace) -> ShellConfig:
     """The I/O shell's addresses and timeouts: ARCHITECTURE.md's defaults for instance N, or the options'."""
     from autopilot.shell.loop import ShellConfig
+    from autopilot.shell.personality import Personality
 
     n = args.instance
     return ShellConfig(
@@ -269,6 +277,7 @@ def _shell_config(args: argparse.Namespace) -> ShellConfig:
         serial=args.serial,
         params_path=args.params,
         stall_timeout_s=args.stall_timeout,
+        personality=Personality.from_name(args.personality),
     )
 
 

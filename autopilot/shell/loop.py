@@ -42,6 +42,7 @@ from autopilot.shell.gcs import GcsDispatcher, GcsHub
 from autopilot.shell.mission_protocol import BROADCAST, MissionProtocol
 from autopilot.shell.param_file import save_params
 from autopilot.shell.param_protocol import ParamProtocol
+from autopilot.shell.personality import Personality
 from autopilot.shell.sim_link import SimLink
 from autopilot.shell.telemetry import MessageFactory, Snapshot
 
@@ -68,6 +69,8 @@ class ShellConfig:
     stall_timeout_s: float = 1.0
     tick_interval_s: float = 0.005
     heartbeat_interval_s: float = 1.0
+    personality: Personality = Personality.PX4
+    """The MAVLink identity (:mod:`autopilot.shell.personality`)."""
 
     def __post_init__(self) -> None:
         if not 1 <= self.sysid <= 255:
@@ -123,7 +126,7 @@ class AutopilotShell:
         self._clock = clock
         now = clock()
         self._stop = False
-        self.factory = MessageFactory(config.sysid, config.compid)
+        self.factory = MessageFactory(config.sysid, config.compid, config.personality)
 
         self.sim = SimLink(config.sim_address, _frame_step(core, before_step), config.sysid, config.compid,
                            self.report, now, stall_timeout_s=config.stall_timeout_s)
@@ -248,8 +251,9 @@ class AutopilotShell:
         dispatcher = self.dispatcher
         tick_interval = self.config.tick_interval_s
         end = None if duration_s is None else clock() + duration_s
-        log.info("autopilot sysid %d: simulator %s:%d; endpoints: %s", self.config.sysid,
-                 *self.config.sim_address, ", ".join(ep.name for ep in self.endpoints) or "none")
+        log.info("autopilot sysid %d (%s personality): simulator %s:%d; endpoints: %s", self.config.sysid,
+                 self.config.personality.value, *self.config.sim_address,
+                 ", ".join(ep.name for ep in self.endpoints) or "none")
         after_poll = clock()
         while not self._stop:
             before = clock()
@@ -306,6 +310,8 @@ class AutopilotShell:
                 self._last_armed_mode = armed_mode
         if heartbeat_now or now >= self._next_heartbeat:
             self.hub.broadcast(self.factory.heartbeat(snap))
+            if heartbeat_now:  # a mode or arming change: QGC checks the next HEARTBEAT (1.3 s), CURRENT_MODE too
+                self.hub.broadcast(self.factory.current_mode(snap))
             interval = self.config.heartbeat_interval_s
             nxt = self._next_heartbeat + interval
             self._next_heartbeat = now + interval if heartbeat_now or nxt <= now else nxt

@@ -15,9 +15,10 @@ one link (-1 disables, 0 restores the default); ``REQUEST_DATA_STREAM`` (ArduPil
 which MAVProxy sends) is mapped onto the same intervals by :data:`DATA_STREAM_GROUPS`. Messages that
 are only sent on request (AUTOPILOT_VERSION, PROTOCOL_VERSION) are in :data:`ON_REQUEST`.
 
-AUTOPILOT_VERSION capabilities (MAVLINK_REQUIREMENTS.md section 1): MISSION_FLOAT, MISSION_INT,
-COMMAND_INT, PARAM_ENCODE_BYTEWISE, MAVLINK2, SET_POSITION_TARGET_LOCAL_NED, SET_POSITION_TARGET_GLOBAL_INT;
-no FTP, fence or rally (so ground stations do not ask for them).
+The identity (HEARTBEAT.autopilot, AUTOPILOT_VERSION's versions and capability bits, the standard-modes
+messages AVAILABLE_MODES and CURRENT_MODE) follows the vehicle's :class:`~autopilot.shell.personality.
+Personality` (``px4`` by default); see :mod:`autopilot.shell.personality`. CURRENT_MODE is streamed at 1 Hz
+(and sent by the loop with the HEARTBEAT on every mode change); AVAILABLE_MODES only on request, by index.
 """
 
 from __future__ import annotations
@@ -34,27 +35,22 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.flight.modes import FlightMode, MissionState, px4_custom_mode
 from autopilot.hil.records import HilGps
 from autopilot.model.frames import euler_from_quat, ned_from_geodetic
+from autopilot.shell.personality import (
+    AVAILABLE_MODES,
+    MSG_ID_AVAILABLE_MODES,
+    MSG_ID_CURRENT_MODE,
+    Personality,
+    available_modes_message,
+    capabilities,
+    current_mode_message,
+    flight_custom_version,
+    os_custom_version,
+)
 
 if TYPE_CHECKING:
     from autopilot.flight.core import VehicleStatus
 
 m2 = mavlink2
-
-# ---- identity ---------------------------------------------------------------------------------
-
-FLIGHT_SW_VERSION = (0, 1, 0)
-"""major, minor, patch of the flight software (the project version)."""
-FIRMWARE_VERSION_TYPE_DEV = 0
-
-CAPABILITIES = (
-    m2.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
-    | m2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-    | m2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-    | m2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-    | m2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-    | m2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-    | m2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-)
 
 MSG_ID_PROTOCOL_VERSION = 300
 POSITION_TARGET_TYPE_MASK = 0
@@ -101,12 +97,13 @@ STREAMS: tuple[StreamSpec, ...] = (
     StreamSpec(m2.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, "SERVO_OUTPUT_RAW", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION", 2.0),
+    StreamSpec(MSG_ID_CURRENT_MODE, "CURRENT_MODE", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_SYSTEM_TIME, "SYSTEM_TIME", None),
 )
 STREAM_BY_ID: dict[int, StreamSpec] = {s.msg_id: s for s in STREAMS}
 
 ON_REQUEST: frozenset[int] = frozenset(
-    {m2.MAVLINK_MSG_ID_HEARTBEAT, m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MSG_ID_PROTOCOL_VERSION}
+    {m2.MAVLINK_MSG_ID_HEARTBEAT, m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MSG_ID_PROTOCOL_VERSION, MSG_ID_AVAILABLE_MODES}
 )
 """Messages sent only when asked for (REQUEST_MESSAGE); HEARTBEAT also goes out at 1 Hz regardless."""
 
@@ -290,14 +287,17 @@ STATUSTEXT_CHUNK_LEN = 50
 class MessageFactory:
     """Builds the vehicle's MAVLink messages (unpacked; each link packs them with its own sequence)."""
 
-    def __init__(self, sysid: int, compid: int) -> None:
+    def __init__(self, sysid: int, compid: int, personality: Personality = Personality.PX4,
+                 stored_mission_types: frozenset[int] = frozenset({m2.MAV_MISSION_TYPE_MISSION})) -> None:
         self.sysid = sysid
         self.compid = compid
+        self.personality = personality
         self._mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._statustext_id = 0
         self.uid = autopilot_uid(sysid)
-        major, minor, patch = FLIGHT_SW_VERSION
-        self.flight_sw_version = major << 24 | minor << 16 | patch << 8 | FIRMWARE_VERSION_TYPE_DEV
+        self.flight_sw_version = personality.flight_sw_version
+        self.capabilities = capabilities(stored_mission_types)
+        """AUTOPILOT_VERSION.capabilities (fence/rally bits from the mission list types that are stored)."""
         self._builders = {
             m2.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
             m2.MAVLINK_MSG_ID_SYS_STATUS: self.sys_status,
@@ -316,6 +316,8 @@ class MessageFactory:
             m2.MAVLINK_MSG_ID_SYSTEM_TIME: self.system_time,
             m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _s: self.autopilot_version(),
             MSG_ID_PROTOCOL_VERSION: lambda _s: self.protocol_version(),
+            MSG_ID_CURRENT_MODE: self.current_mode,
+            MSG_ID_AVAILABLE_MODES: lambda _s: available_modes_message(1),
         }
 
     @property
@@ -331,6 +333,21 @@ class MessageFactory:
         first frame, no HOME_POSITION before home is set). KeyError for an id we never send."""
         return self._builders[msg_id](snap)
 
+    def build_requested(self, msg_id: int, param2: float, snap: Snapshot) -> list[mavlink2.MAVLink_message]:
+        """What REQUEST_MESSAGE(``msg_id``, param2) answers: :meth:`build`'s message, except for AVAILABLE_MODES,
+        where param2 is the 1-based mode index and 0 asks for every mode (MAVLink standard modes protocol).
+        An empty list when there is nothing to send now (or the index is out of range); KeyError for an id we
+        never send."""
+        if msg_id == MSG_ID_AVAILABLE_MODES:
+            if math.isnan(param2) or param2 != int(param2):
+                return []
+            if int(param2) == 0:
+                return [m for k in range(1, len(AVAILABLE_MODES) + 1) if (m := available_modes_message(k)) is not None]
+            one = available_modes_message(int(param2))
+            return [] if one is None else [one]
+        msg = self.build(msg_id, snap)
+        return [] if msg is None else [msg]
+
     # ---- identity and state -------------------------------------------------------------------
     def heartbeat(self, snap: Snapshot) -> mavlink2.MAVLink_message:
         st = snap.status
@@ -345,12 +362,18 @@ class MessageFactory:
         state = m2.MAV_STATE_ACTIVE if armed else m2.MAV_STATE_STANDBY
         if armed and not snap.sim_alive:
             state = m2.MAV_STATE_CRITICAL
-        return self._mav.heartbeat_encode(m2.MAV_TYPE_QUADROTOR, m2.MAV_AUTOPILOT_GENERIC, base,
+        return self._mav.heartbeat_encode(m2.MAV_TYPE_QUADROTOR, self.personality.mav_autopilot, base,
                                           px4_custom_mode(mode), state)
 
+    def current_mode(self, snap: Snapshot) -> mavlink2.MAVLink_message:
+        st = snap.status
+        return current_mode_message(st.mode if st is not None else FlightMode.READY)
+
     def autopilot_version(self) -> mavlink2.MAVLink_message:
+        """See :mod:`autopilot.shell.personality` for what each field says."""
         return self._mav.autopilot_version_encode(
-            CAPABILITIES, self.flight_sw_version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, self.uid)
+            self.capabilities, self.flight_sw_version, 0, 0, 0, flight_custom_version(), [0] * 8,
+            os_custom_version(), 0, 0, self.uid)
 
     def protocol_version(self) -> mavlink2.MAVLink_message:
         return _ProtocolVersionMessage(200, 100, 200)

@@ -44,7 +44,7 @@ def test_heartbeat_identity_and_mavlink2(gcs: GcsClient) -> None:
     hb = gcs.wait_heartbeat()
     assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
     assert hb.type == m2.MAV_TYPE_QUADROTOR
-    assert hb.autopilot == m2.MAV_AUTOPILOT_GENERIC
+    assert hb.autopilot == m2.MAV_AUTOPILOT_PX4  # the default personality (--personality generic: GENERIC)
     assert hb.base_mode & m2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not armed(hb)
     assert hb.custom_mode == PX4_READY
