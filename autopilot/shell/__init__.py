@@ -7,6 +7,8 @@ What lives here (one thread, no hidden state outside the objects the loop owns):
   - gcs: the MAVLink links (one parser, sequence counter and stream schedule per peer) and the
     dispatch of what ground stations send; commands: COMMAND_LONG/COMMAND_INT -> the flight core.
   - telemetry: the MAVLink messages the vehicle sends and their wall-clock stream rates.
+  - personality: the MAVLink identity (``--personality px4|generic``): autopilot type, versions,
+    capability bits, the standard-modes messages.
   - mission_protocol, param_protocol: the mission and parameter micro-services (plugged into gcs).
   - param_file: parameter persistence (atomic writes).
   - loop: the one-thread poll loop that serves the simulator and the ground stations.
