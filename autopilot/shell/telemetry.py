@@ -317,7 +317,6 @@ class MessageFactory:
             m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _s: self.autopilot_version(),
             MSG_ID_PROTOCOL_VERSION: lambda _s: self.protocol_version(),
             MSG_ID_CURRENT_MODE: self.current_mode,
-            MSG_ID_AVAILABLE_MODES: lambda _s: available_modes_message(1),
         }
 
     @property
