@@ -5,6 +5,14 @@ It connects to the autopilot's UDP server port, fetches the parameters, ``wp loa
 (DO_SET_MODE 1/3/0: ArduCopter AUTO -> MISSION); the vehicle takes off, passes the waypoints and lands on
 the RTL item, then disarms. A second (pymavlink) ground station watches MISSION_ITEM_REACHED and the
 heartbeat. MAVProxy is not run with --non-interactive (which ignores stdin).
+
+That flight runs on the ``generic`` personality (MAVProxy then uses the ArduCopter mode table). On the default
+``px4`` personality MAVProxy uses its PX4 table (``mavutil.px4_map``): the prompt shows MISSION, LOITER, RTL,
+LAND. ``mode NAME`` itself fails inside MAVProxy 1.8.75 / pymavlink 2.4.50 for any PX4 vehicle (``cmd_mode``
+hands ``set_mode_px4`` the table's (base, main, sub) tuple, which pymavlink packs as param1: "ERROR in command
+['MISSION']: required argument is not a float"; nothing is sent). The PX4 test therefore types ``mode NAME``
+and, when MAVProxy reports that error, ``long DO_SET_MODE BASE MAIN SUB`` with the same numbers from
+``px4_map``: the command MAVProxy means to send.
 """
 
 from __future__ import annotations
@@ -18,8 +26,9 @@ import time
 from pathlib import Path
 
 import pytest
+from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as m2
-from stack import Stack, armed, stop_process
+from stack import Stack, armed, px4_sub_mode, stop_process
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
 
@@ -79,7 +88,8 @@ class MavProxy:
 @pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is not installed")
 def test_mavproxy_params_wp_load_arm_auto_mission_lands_on_rtl(tmp_path: Path) -> None:
     (tmp_path / "mission.waypoints").write_text(MISSION)
-    with Stack(tmp_path / "stack", speed="10") as st, st.client(source_system=254, source_component=0) as watch:
+    with Stack(tmp_path / "stack", speed="10", autopilot_args=["--personality", "generic"]) as st, \
+            st.client(source_system=254, source_component=0) as watch:
         mpx = MavProxy(f"udpout:127.0.0.1:{st.gcs_port}", tmp_path)
         try:
             assert mpx.wait_for("Detected vehicle 1:1", 30.0), mpx.output()
@@ -115,5 +125,59 @@ def test_mavproxy_params_wp_load_arm_auto_mission_lands_on_rtl(tmp_path: Path) -
             assert pos is not None and abs(pos.relative_alt) < 500  # mm: on the ground at home
             assert abs(pos.lat - 473977420) < 30 and abs(pos.lon - 85455940) < 40
             assert "AP: Disarmed" in mpx.output() or mpx.wait_for("DISARMED", 10.0)
+        finally:
+            mpx.close()
+
+
+MAVPROXY_PX4_BUG = "required argument is not a float"
+
+
+def px4_mode(mpx: MavProxy, name: str) -> None:
+    """``mode NAME``; on MAVProxy's PX4 mode bug (see the module docstring), the same DO_SET_MODE by ``long``."""
+    before = mpx.output().count(MAVPROXY_PX4_BUG)
+    mpx.send(f"mode {name}")
+    time.sleep(0.3)
+    if mpx.output().count(MAVPROXY_PX4_BUG) > before:
+        base, main, sub = mavutil.px4_map[name]
+        mpx.send(f"long DO_SET_MODE {base} {main} {sub}")
+
+
+def wait_sub_mode(watch: object, sub: int, timeout_s: float = 10.0) -> None:
+    hb = watch.wait_heartbeat(lambda m: px4_sub_mode(m) == sub, timeout_s)  # type: ignore[attr-defined]
+    assert hb is not None, f"no HEARTBEAT with PX4 AUTO sub mode {sub}"
+
+
+@pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is not installed")
+def test_mavproxy_px4_personality_mode_names_wp_load_arm(tmp_path: Path) -> None:
+    """PX4 personality: ``wp load``, ``arm throttle``, ``mode MISSION``, ``mode LOITER``, ArduCopter AUTO (3) by
+    DO_SET_MODE, ``mode RTL``, ``mode LAND``; MAVProxy's prompt names each mode (its PX4 table)."""
+    (tmp_path / "mission.waypoints").write_text(MISSION)
+    with Stack(tmp_path / "stack", speed="10") as st, st.client(source_system=254, source_component=0) as watch:
+        mpx = MavProxy(f"udpout:127.0.0.1:{st.gcs_port}", tmp_path)
+        try:
+            assert mpx.wait_for("Detected vehicle 1:1", 30.0), mpx.output()
+            assert mpx.wait_for("Received", 60.0) and "parameters" in mpx.output(), mpx.output()
+            assert watch.recv("SYS_STATUS", 30.0, cond=lambda m: m.onboard_control_sensors_health
+                              & m2.MAV_SYS_STATUS_PREARM_CHECK) is not None
+            mpx.send("wp load mission.waypoints")
+            assert mpx.wait_for("Sent all 6 waypoints", 20.0), mpx.output()
+            mpx.send("arm throttle")
+            assert mpx.wait_for("COMPONENT_ARM_DISARM: ACCEPTED", 10.0), mpx.output()
+            px4_mode(mpx, "MISSION")
+            assert mpx.wait_for("MISSION>", 10.0), mpx.output()[-2000:]
+            assert watch.recv("MISSION_ITEM_REACHED", 60.0, cond=lambda m: m.seq == 2) is not None
+            px4_mode(mpx, "LOITER")
+            assert mpx.wait_for("LOITER>", 10.0), mpx.output()[-2000:]
+            wait_sub_mode(watch, 3)
+            mpx.send("long DO_SET_MODE 1 3 0")  # ArduCopter AUTO still means mission on the PX4 personality
+            wait_sub_mode(watch, 4)
+            assert watch.recv("MISSION_ITEM_REACHED", 60.0, cond=lambda m: m.seq == 3) is not None
+            px4_mode(mpx, "RTL")
+            assert mpx.wait_for("RTL>", 10.0), mpx.output()[-2000:]
+            wait_sub_mode(watch, 5)
+            px4_mode(mpx, "LAND")
+            assert mpx.wait_for("LAND>", 10.0), mpx.output()[-2000:]
+            hb = watch.wait_heartbeat(lambda m: not armed(m), 120.0)
+            assert hb is not None, f"did not land and disarm; MAVProxy:\n{mpx.output()[-3000:]}"
         finally:
             mpx.close()

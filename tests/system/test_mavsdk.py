@@ -4,7 +4,8 @@ MAVSDK listens on a UDP port as it does on 14540 against PX4 SITL (``udpin://``)
 through ``--out``. What it must do (issue 4): discover the vehicle; read position, attitude, armed, in-air,
 flight mode, home and health; get and set a parameter; upload a 5-waypoint mission and download it
 identical; arm, start it, follow mission_progress to the end, return to launch, land and auto-disarm;
-take off and land by action.
+take off and land by action. Both personalities (issue 11): ``px4`` (the default: MAVSDK takes its PX4 paths,
+``MIS_TAKEOFF_ALT`` for the takeoff altitude) and ``generic``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync  # noqa:
 from stack import Stack  # noqa: E402
 
 T = TypeVar("T")
+PERSONALITIES = pytest.mark.parametrize("personality", ["px4", "generic"])
+AUTOPILOT_OF = {"px4": Autopilot.PX4, "generic": Autopilot.GENERIC}
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
@@ -61,14 +64,15 @@ def run(coro_fn: Callable[[Any], Awaitable[None]], stack: Stack, port: int, time
     asyncio.run(asyncio.wait_for(main(), timeout_s))
 
 
-def test_mavsdk_telemetry_params_mission_rtl(tmp_path: Path) -> None:
+@PERSONALITIES
+def test_mavsdk_telemetry_params_mission_rtl(tmp_path: Path, personality: str) -> None:
     port = free_udp_port()
 
     async def flight(system: Any) -> None:
         tel, action, mission = TelemetryAsync(system), ActionAsync(system), MissionAsync(system)
         raw, param = MissionRawAsync(system), ParamAsync(system)
-        # identity: a generic autopilot of a multicopter (not PX4, not ArduPilot: MAVLINK_REQUIREMENTS 0.1)
-        assert await system.autopilot_type() == Autopilot.GENERIC
+        # identity: the personality's autopilot type, a multicopter
+        assert await system.autopilot_type() == AUTOPILOT_OF[personality]
         assert await system.vehicle_type() == Vehicle.MULTICOPTER
         # telemetry
         pos = await first(tel.subscribe_position(), lambda p: math.isfinite(p.latitude_deg), 10.0)
@@ -139,26 +143,35 @@ def test_mavsdk_telemetry_params_mission_rtl(tmp_path: Path) -> None:
         assert math.dist((back.latitude_deg * 111_320.0, back.longitude_deg * 75_000.0),
                          (home.latitude_deg * 111_320.0, home.longitude_deg * 75_000.0)) < 2.0
 
-    with Stack(tmp_path, speed="10", outs=[port]) as stack:
+    with Stack(tmp_path, speed="10", outs=[port], autopilot_args=["--personality", personality]) as stack:
         run(flight, stack, port, 600.0)
 
 
-def test_mavsdk_takeoff_and_land_by_action(tmp_path: Path) -> None:
+@PERSONALITIES
+def test_mavsdk_takeoff_and_land_by_action(tmp_path: Path, personality: str) -> None:
     port = free_udp_port()
 
     async def flight(system: Any) -> None:
         tel, action = TelemetryAsync(system), ActionAsync(system)
         await first(tel.subscribe_health(), lambda h: h.is_armable, 20.0)
+        takeoff_alt = await action.get_takeoff_altitude()  # px4: MIS_TAKEOFF_ALT; generic: MAVSDK's 2.0 m
+        assert takeoff_alt == pytest.approx(2.5 if personality == "px4" else 2.0)
+        await action.set_takeoff_altitude(3.0)  # px4: PARAM_SET MIS_TAKEOFF_ALT; generic: kept in MAVSDK
+        takeoff_alt = await action.get_takeoff_altitude()
+        assert takeoff_alt == pytest.approx(3.0)
+        if personality == "px4":  # PX4 path: RTL_RETURN_ALT read and written as a parameter
+            await action.set_return_to_launch_altitude(12.0)
+            assert await action.get_return_to_launch_altitude() == pytest.approx(12.0)
         await action.arm()
         await action.takeoff()
         assert await first(tel.subscribe_in_air(), lambda a: a, 30.0)
         await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 60.0)
         pos = await first(tel.subscribe_position(), lambda p: True, 5.0)
-        assert pos.relative_altitude_m == pytest.approx(2.0, abs=0.5)  # MAVSDK's default takeoff altitude
+        assert pos.relative_altitude_m == pytest.approx(takeoff_alt, abs=0.5)
         await action.land()
         assert await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.LAND, 10.0)
         assert await first(tel.subscribe_armed(), lambda a: not a, 120.0) is False
         assert await first(tel.subscribe_landed_state(), lambda s: True, 10.0) is not None
 
-    with Stack(tmp_path, speed="10", outs=[port]) as stack:
+    with Stack(tmp_path, speed="10", outs=[port], autopilot_args=["--personality", personality]) as stack:
         run(flight, stack, port, 300.0)
