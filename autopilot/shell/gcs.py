@@ -25,7 +25,13 @@ CommandHandler` (exactly one COMMAND_ACK each, to the sender), the mission and p
 H5b's :class:`~autopilot.shell.mission_protocol.MissionProtocol` and :class:`~autopilot.shell.
 param_protocol.ParamProtocol`, PING (target 0: answered with the same time_usec and seq), TIMESYNC
 (tc1 == 0: answered with our time, simulated, in ns), REQUEST_DATA_STREAM (mapped onto the link's
-stream rates), SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT (offboard setpoints for the core).
+stream rates), SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT (offboard setpoints for the core), SET_MODE.
+
+SET_MODE (the message; QGroundControl's PX4 plugin changes modes with it, ``Vehicle::setFlightMode``): no
+COMMAND_ACK (QGC waits for the next HEARTBEAT, which the loop sends at once on a mode change); base_mode must
+have CUSTOM_MODE_ENABLED and custom_mode is read in the PX4 layout; its other base_mode bits (QGC copies the
+last HEARTBEAT's, SAFETY_ARMED included) are ignored: SET_MODE never arms or disarms. A mode this vehicle
+does not fly, or a refusal, is told in a STATUSTEXT to the sender.
 
 Offboard setpoints: LOCAL_NED (1) as is; LOCAL_OFFSET_NED (7) relative to the vehicle's position;
 BODY_NED (8) and BODY_OFFSET_NED (9) relative to the vehicle and rotated by its heading; GLOBAL (0, 5:
@@ -43,8 +49,16 @@ from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.flight.commands import SetMode
 from autopilot.flight.core import AutopilotCore, OffboardTarget
-from autopilot.flight.modes import MavSeverity
+from autopilot.flight.modes import (
+    CommandReason,
+    CommandResult,
+    FlightMode,
+    MavSeverity,
+    decode_px4_custom_mode,
+    mode_from_px4,
+)
 from autopilot.model.frames import GeoPoint, ned_from_geodetic
 from autopilot.shell.commands import Command, CommandHandler
 from autopilot.shell.endpoints import Address, Endpoint, Peer
@@ -444,6 +458,8 @@ class GcsDispatcher:
             self._offboard_local(msg, now)
         elif mtype == "SET_POSITION_TARGET_GLOBAL_INT":
             self._offboard_global(msg, now)
+        elif mtype == "SET_MODE":
+            self._set_mode(link, msg)
 
     def _command(self, link: Link, msg: Any, now: float) -> None:
         cmd = Command.from_message(msg)
@@ -457,6 +473,22 @@ class GcsDispatcher:
             self._hub.broadcast(m)
         if not reply.duplicate and self.on_command is not None:
             self.on_command()
+
+    def _set_mode(self, link: Link, msg: Any) -> None:
+        """SET_MODE (see the module docstring): the mode through the core's SetMode, no ACK."""
+        mode = decode_set_mode(int(msg.base_mode), int(msg.custom_mode))
+        if mode is None:
+            result = CommandResult.unsupported(CommandReason.UNSUPPORTED_MODE,
+                                               f"SET_MODE: mode {msg.base_mode}/{msg.custom_mode} not supported")
+        else:
+            result = self._core.apply(SetMode(mode))
+            if self.on_command is not None:
+                self.on_command()
+        log.info("SET_MODE %s from sysid %d: %s", mode.name if mode else msg.custom_mode, msg.get_srcSystem(),
+                 result.result.name)
+        if not result.accepted and result.text:
+            for m in self._factory.statustext(MavSeverity.WARNING, result.text):
+                link.send(m)
 
     # ---- offboard ---------------------------------------------------------------------------------
     def _warn_offboard(self, text: str, now: float) -> None:
@@ -526,3 +558,11 @@ class GcsDispatcher:
             self.last_offboard_s = now
         else:
             self._warn_offboard(result.text, now)
+
+
+def decode_set_mode(base_mode: int, custom_mode: int) -> FlightMode | None:
+    """The mode a SET_MODE message asks for (PX4 layout), or None: no CUSTOM_MODE_ENABLED, or a mode this
+    vehicle does not fly."""
+    if not base_mode & m2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED or not 0 <= custom_mode <= 0xFFFFFFFF:
+        return None
+    return mode_from_px4(*decode_px4_custom_mode(custom_mode))

@@ -115,3 +115,15 @@ def test_personality_from_name() -> None:
     assert Personality.from_name(" PX4 ") is Personality.PX4
     with pytest.raises(ValueError, match="px4, generic"):
         Personality.from_name("ardupilot")
+
+
+def test_set_mode_message_decoding() -> None:
+    from autopilot.shell.gcs import decode_set_mode
+
+    custom = dev.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    armed_auto = custom | dev.MAV_MODE_FLAG_SAFETY_ARMED | dev.MAV_MODE_FLAG_AUTO_ENABLED  # QGC copies the HEARTBEAT's
+    assert decode_set_mode(custom, px4_custom_mode(FlightMode.MISSION)) is FlightMode.MISSION
+    assert decode_set_mode(armed_auto, px4_custom_mode(FlightMode.RTL)) is FlightMode.RTL
+    assert decode_set_mode(custom, 6 << 16) is FlightMode.OFFBOARD
+    assert decode_set_mode(custom, 3 << 16) is None  # PX4 POSCTL: no manual modes here
+    assert decode_set_mode(0, px4_custom_mode(FlightMode.HOLD)) is None  # a base-mode-only change
