@@ -83,7 +83,7 @@ def read(path: Path) -> Any:
 
 def test_status_reports_the_vehicle_on_the_ground(gcs: Gcs) -> None:
     s = status(gcs)
-    assert s["system_id"] == 1 and s["autopilot"] == "GENERIC" and s["vehicle_type"] == "QUADROTOR"
+    assert s["system_id"] == 1 and s["autopilot"] == "PX4" and s["vehicle_type"] == "QUADROTOR"  # default personality
     assert s["mode"] == "READY" and s["armed"] is False and s["landed_state"] == "ON_GROUND"
     assert s["position"]["lat_deg"] == pytest.approx(47.397742, abs=1e-5)
     assert s["position"]["alt_rel_m"] == pytest.approx(0.0, abs=0.5)
