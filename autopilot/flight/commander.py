@@ -131,6 +131,8 @@ class Commander:
         self.has_flown = False
         self.ground_since_s = 0.0
         self.takeoff_target_down_m: float | None = None
+        self.pending_takeoff_alt_m: float | None = None
+        """A takeoff commanded while disarmed (TAKEOFF mode on the ground): flown when armed (PX4's way)."""
         self.offboard_target: OffboardTarget | None = None
 
     def configure(self, config: CommanderConfig) -> None:
@@ -146,6 +148,7 @@ class Commander:
             return
         if self._mode is FlightMode.MISSION:
             self.bridge.pause_if_active()
+        self.pending_takeoff_alt_m = None
         self._mode = mode
         self.bridge.replan()
         self.events.emit(ModeChanged(mode))
@@ -304,8 +307,13 @@ def _arm(c: Commander, cmd: Arm, t_s: float) -> CommandResult:
     c.guidance.clear()
     c.chain.controller.reset()
     c.events.text(MavSeverity.INFO, "Armed")
+    pending = c.pending_takeoff_alt_m
     if c.mode is FlightMode.MISSION:
         c.bridge.start(None)
+    elif c.mode is FlightMode.TAKEOFF and pending is not None:  # NAV_TAKEOFF, then ARM: it climbs
+        c.pending_takeoff_alt_m = None
+        if not _takeoff(c, Takeoff(pending, cmd.source), t_s).accepted:
+            c.set_mode(FlightMode.READY)
     elif c.mode is not FlightMode.READY:
         c.set_mode(FlightMode.READY)
     return CommandResult.ok()
@@ -321,17 +329,23 @@ def _disarm(c: Commander, cmd: Disarm, t_s: float) -> CommandResult:
 
 
 def _takeoff(c: Commander, cmd: Takeoff, t_s: float) -> CommandResult:
-    """An absolute target, so a repeated command does not stack; in the air it changes the altitude here."""
+    """An absolute target, so a repeated command does not stack; in the air it changes the altitude here.
+    Disarmed on the ground (PX4, and how QGroundControl takes off: NAV_TAKEOFF, then ARM): TAKEOFF mode with the
+    altitude kept; arming then takes off."""
     if (r := c.no_frame()) is not None:
         return r
-    if not c.armed:
-        return CommandResult.denied(CommandReason.NOT_ARMED, "takeoff denied: not armed")
     alt_rel_m = cmd.alt_rel_m
     alt = c.params.get("MIS_TAKEOFF_ALT") if alt_rel_m is None or math.isnan(alt_rel_m) else alt_rel_m
     if not (math.isfinite(alt) and 0.0 < alt <= c.params.spec("MIS_TAKEOFF_ALT").max):
         return CommandResult.denied(CommandReason.INVALID_ARGUMENT,
                                     f"takeoff denied: altitude {alt_rel_m!r} m must be in (0, "
                                     f"{c.params.spec('MIS_TAKEOFF_ALT').max}]")
+    if not c.armed:
+        if not c.on_ground():
+            return CommandResult.denied(CommandReason.NOT_LANDED, "takeoff denied: disarmed and not landed")
+        c.set_mode(FlightMode.TAKEOFF)
+        c.pending_takeoff_alt_m = alt
+        return CommandResult.ok(CommandReason.TAKEOFF_STARTS_WHEN_ARMED, f"takeoff to {alt:.1f} m when armed")
     assert c.pre.home_ned is not None and c.state is not None
     down = c.pre.home_ned[2] - alt
     if c.mode is FlightMode.TAKEOFF and c.takeoff_target_down_m is not None \
@@ -383,11 +397,12 @@ def _rtl(c: Commander, cmd: ReturnToLaunch, t_s: float) -> CommandResult:
 
 
 def _hold(c: Commander, cmd: Hold, t_s: float) -> CommandResult:
-    """Hold the current position (brake smoothly); armed on the ground: HOLD mode, staying landed."""
+    """Hold the current position (brake smoothly); on the ground (armed or not, as PX4): HOLD mode, staying
+    landed."""
     if (r := c.no_frame()) is not None:
         return r
-    if not c.armed:
-        return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed")
+    if not c.armed and not c.on_ground():
+        return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed in the air")
     if c.mode is FlightMode.HOLD:
         return CommandResult.ok(CommandReason.ALREADY_HOLDING)
     assert c.state is not None

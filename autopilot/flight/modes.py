@@ -242,6 +242,7 @@ class CommandReason(Enum):
     ALREADY_OFFBOARD = "already in offboard"
     MISSION_ALREADY_RUNNING = "mission already running"
     MISSION_STARTS_WHEN_ARMED = "mission starts when armed"
+    TAKEOFF_STARTS_WHEN_ARMED = "takeoff starts when armed"
     SPEED_UNCHANGED = "speed unchanged"
     # not now (TEMPORARILY_REJECTED) or not allowed (DENIED)
     NO_FRAME = "no simulator data yet"

@@ -405,3 +405,27 @@ def test_adaptive_controller_takes_off_and_learns_the_mass(airframe: Airframe,
     assert mass_hat == pytest.approx(airframe.mass_kg, rel=0.05)
     hold = f.statuses[-1000:]
     assert max(abs(s.alt_rel_m - 3.0) for s in hold) < 0.05
+
+
+def test_takeoff_while_disarmed_is_flown_when_armed_and_hold_on_the_ground(airframe: Airframe) -> None:
+    """PX4's (and QGroundControl's) order: NAV_TAKEOFF while disarmed keeps TAKEOFF mode and the altitude; ARM
+    then climbs there. Hold may be selected on the ground, armed or not."""
+    f = Flight(airframe)
+    f.run_until(lambda s: s.arming_ok, 3.0)
+    assert f.core.hold().accepted and f.core.status().mode is FlightMode.HOLD  # disarmed, on the ground
+    assert f.core.takeoff(600.0).result is MavResult.DENIED  # still validated
+    pending = f.core.takeoff(4.0)
+    assert pending.accepted and pending.text == "takeoff to 4.0 m when armed"
+    status = f.run(1.0)
+    assert status.mode is FlightMode.TAKEOFF and not status.armed and status.landed_state is MavLandedState.ON_GROUND
+    assert f.core.arm().accepted
+    status = f.run_until(lambda s: s.mode is FlightMode.HOLD, 15.0)
+    assert status.alt_rel_m == pytest.approx(4.0, abs=0.1) and status.armed
+    assert f.modes() == [FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.HOLD]
+    # a takeoff kept while disarmed is dropped by another mode: arming then stays on the ground
+    f.core.land()
+    f.run_until(lambda s: not s.armed, 30.0)
+    assert f.core.takeoff(3.0).accepted and f.core.set_mode(FlightMode.READY).accepted
+    assert f.core.arm().accepted
+    f.run(2.0)
+    assert f.core.status().landed_state is MavLandedState.ON_GROUND and f.core.status().mode is FlightMode.READY
