@@ -139,6 +139,10 @@ class VehicleIdentity:
     def is_ardupilot(self) -> bool:
         return self.autopilot == modes.MAV_AUTOPILOT_ARDUPILOTMEGA
 
+    @property
+    def is_px4(self) -> bool:
+        return self.autopilot == modes.MAV_AUTOPILOT_PX4
+
 
 @dataclass(frozen=True)
 class CommandAck:
@@ -379,11 +383,18 @@ class _Commands(_Link):
         return self.require(self.command_long(MAV_CMD_COMPONENT_ARM_DISARM, params), "disarm")
 
     def takeoff(self, alt_rel_m: float | None = None) -> CommandAck:
-        """MAV_CMD_NAV_TAKEOFF as COMMAND_LONG: p7 = altitude above home in metres (NaN: the vehicle's default)."""
+        """MAV_CMD_NAV_TAKEOFF as COMMAND_LONG: p7 = ``alt_rel_m`` above home in metres (NaN: the vehicle's default);
+        for a PX4 autopilot, which reads p7 as AMSL, home's AMSL altitude plus ``alt_rel_m``."""
         r = self._reserved()
         alt = math.nan if alt_rel_m is None else float(alt_rel_m)
-        if self._require_identity().is_ardupilot and alt_rel_m is None:
+        ident = self._require_identity()
+        if ident.is_ardupilot and alt_rel_m is None:
             alt = 0.0
+        if ident.is_px4 and alt_rel_m is not None:
+            home = self.home_position()
+            if home is None:
+                raise ClientError("takeoff: no HOME_POSITION from the vehicle (a PX4 takeoff altitude is AMSL)")
+            alt += home.alt_amsl_m
         return self.require(self.command_long(MAV_CMD_NAV_TAKEOFF, [r, r, r, r, r, r, alt]), "takeoff")
 
     def land(self) -> CommandAck:

@@ -19,18 +19,24 @@ Supported commands and their parameters:
 - 176 DO_SET_MODE: p1 base mode (CUSTOM_MODE_ENABLED), p2/p3 in the PX4 layout or an ArduCopter number
   in p2 with p3 0/NaN (:func:`autopilot.flight.modes.decode_do_set_mode`); unsupported modes -> UNSUPPORTED.
 - 300 MISSION_START: p1 first item (NaN or < 0: from the current item).
-- 22 NAV_TAKEOFF: COMMAND_LONG p7 = altitude above home (m; NaN = the default takeoff altitude);
-  COMMAND_INT z in the frame's altitude (GLOBAL/GLOBAL_INT: AMSL; *_RELATIVE_ALT*: above home).
+- 22 NAV_TAKEOFF: COMMAND_LONG p7 = AMSL altitude on the ``px4`` personality (as PX4 reads it and QGroundControl
+  sends it), altitude above home on ``generic`` (what MAVSDK's GENERIC path sends); NaN = the default takeoff
+  altitude (MIS_TAKEOFF_ALT); COMMAND_INT z in the frame's altitude (GLOBAL/GLOBAL_INT: AMSL;
+  *_RELATIVE_ALT*: above home). Disarmed on the ground it is kept and flown on arming (PX4).
 - 21 NAV_LAND (here), 20 NAV_RETURN_TO_LAUNCH.
 - 192 DO_REPOSITION: COMMAND_INT in a global frame (x, y degE7, z as for takeoff; z NaN keeps the
-  altitude); COMMAND_LONG p5/p6 degrees, p7 AMSL. p1 > 0 also sets the speed (m/s).
+  altitude); COMMAND_LONG p5/p6 degrees, p7 AMSL. p1 > 0 also sets the speed (m/s). No position and no
+  altitude (NaN, or INT32_MAX for COMMAND_INT x/y): pause, i.e. Hold here (QGroundControl's pause); no
+  position but an altitude: climb or descend here (QGroundControl's change altitude); a heading alone
+  (p4 with no position, QGroundControl's change heading): UNSUPPORTED, the yaw of a reposition is not flown.
 - 178 DO_CHANGE_SPEED: p1 speed type (0 air, 1 ground: horizontal; 2 climb; 3 descent), p2 speed m/s (-1 or
   NaN: no change); the same decoder as the mission item (:func:`autopilot.model.types.speed_kind_from_mav`).
 - 224 DO_SET_MISSION_CURRENT: p1 seq -> ACCEPTED (MISSION_CURRENT broadcast) or DENIED (STATUSTEXT).
 - 193 DO_PAUSE_CONTINUE: p1 0 hold, 1 continue the mission.
 - 511 SET_MESSAGE_INTERVAL (p1 id, p2 µs; -1 off, 0 default; for the sender's link), 510
   GET_MESSAGE_INTERVAL (-> MESSAGE_INTERVAL), 512 REQUEST_MESSAGE (p1 id -> ACCEPTED, then the
-  message), 520 REQUEST_AUTOPILOT_CAPABILITIES, 519 REQUEST_PROTOCOL_VERSION, 410 GET_HOME_POSITION.
+  message; AVAILABLE_MODES: p2 the mode index, 0 all; a message this vehicle never sends -> UNSUPPORTED),
+  520 REQUEST_AUTOPILOT_CAPABILITIES, 519 REQUEST_PROTOCOL_VERSION, 410 GET_HOME_POSITION.
 - Anything else -> UNSUPPORTED. A position frame we do not fly -> COMMAND_UNSUPPORTED_MAV_FRAME.
 """
 
@@ -68,6 +74,7 @@ from autopilot.flight.modes import (
 )
 from autopilot.model.types import speed_kind_from_mav
 from autopilot.model.units import DEG_PER_DEG_E7
+from autopilot.shell.personality import MSG_ID_AVAILABLE_MODES
 from autopilot.shell.telemetry import MSG_ID_PROTOCOL_VERSION, MessageFactory, Snapshot, StreamSchedule
 
 if TYPE_CHECKING:
@@ -82,6 +89,8 @@ DUPLICATE_WINDOW_S = 1.5
 FORCE_MAGIC = 21196.0
 """COMPONENT_ARM_DISARM p2 value that forces (MAVLink common.xml)."""
 
+INT32_UNSET = 2**31 - 1
+"""COMMAND_INT x/y INT32_MAX: not given (MAVLink command protocol)."""
 GLOBAL_AMSL_FRAMES = frozenset({m2.MAV_FRAME_GLOBAL, m2.MAV_FRAME_GLOBAL_INT})
 GLOBAL_RELATIVE_FRAMES = frozenset({m2.MAV_FRAME_GLOBAL_RELATIVE_ALT, m2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
 
@@ -238,7 +247,7 @@ class CommandHandler:
         if c == m2.MAV_CMD_GET_MESSAGE_INTERVAL:
             return self._get_message_interval(p[0], schedule)
         if c == m2.MAV_CMD_REQUEST_MESSAGE:
-            return self._request_message(p[0])
+            return self._request_message(p[0], p[1])
         if c == m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             return self._request_message(float(m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
         if c == m2.MAV_CMD_REQUEST_PROTOCOL_VERSION:
@@ -265,9 +274,10 @@ class CommandHandler:
         z = cmd.params[6]
         if _nan(z):
             return Takeoff(None)
-        if cmd.frame is None or cmd.frame in GLOBAL_RELATIVE_FRAMES:
+        long_amsl = cmd.frame is None and self._factory.personality.takeoff_long_alt_is_amsl
+        if (cmd.frame is None and not long_amsl) or cmd.frame in GLOBAL_RELATIVE_FRAMES:
             return Takeoff(z)
-        if cmd.frame in GLOBAL_AMSL_FRAMES:
+        if long_amsl or cmd.frame in GLOBAL_AMSL_FRAMES:
             home_alt = self._home_alt_m()
             if home_alt is None:
                 return CommandResult.rejected(CommandReason.NO_HOME, "Takeoff denied: no home position yet")
@@ -275,12 +285,20 @@ class CommandHandler:
         return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, CommandReason.UNSUPPORTED_FRAME,
                              f"NAV_TAKEOFF: frame {cmd.frame} not supported")
 
-    def _decode_reposition(self, cmd: Command) -> Reposition | tuple[ChangeSpeed, Reposition] | CommandResult:
+    def _decode_reposition(self, cmd: Command
+                           ) -> Reposition | Hold | tuple[ChangeSpeed, Reposition] | CommandResult:
         p = cmd.params
+        unset = math.nan if cmd.frame is None else float(INT32_UNSET)
+        no_position = (_nan(p[4]) and _nan(p[5])) or (p[4] == unset and p[5] == unset)
+        if no_position and _nan(p[6]):
+            if not _nan(p[3]):
+                return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND,
+                                                 "DO_REPOSITION: a heading change alone is not supported")
+            return Hold()  # QGroundControl's pause: stop and hold here
         if cmd.frame is None:
             lat, lon, alt = p[4], p[5], (None if _nan(p[6]) else p[6])
         elif cmd.frame in GLOBAL_AMSL_FRAMES or cmd.frame in GLOBAL_RELATIVE_FRAMES:
-            lat, lon = p[4] * DEG_PER_DEG_E7, p[5] * DEG_PER_DEG_E7
+            lat, lon = (math.nan, math.nan) if no_position else (p[4] * DEG_PER_DEG_E7, p[5] * DEG_PER_DEG_E7)
             alt = None if _nan(p[6]) else p[6]
             if alt is not None and cmd.frame in GLOBAL_RELATIVE_FRAMES:
                 home_alt = self._home_alt_m()
@@ -290,7 +308,9 @@ class CommandHandler:
         else:
             return CommandResult(MavResult.COMMAND_UNSUPPORTED_MAV_FRAME, CommandReason.UNSUPPORTED_FRAME,
                                  f"DO_REPOSITION: frame {cmd.frame} not supported (use a global frame)")
-        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0 and math.isfinite(lon) and -180.0 <= lon <= 180.0):
+        if no_position:  # an altitude change here (the core flies NaN lat/lon as "here")
+            lat, lon = math.nan, math.nan
+        elif not (math.isfinite(lat) and -90.0 <= lat <= 90.0 and math.isfinite(lon) and -180.0 <= lon <= 180.0):
             return CommandResult.denied(_BAD, f"DO_REPOSITION: invalid position {lat!r}, {lon!r}")
         target = Reposition(lat, lon, alt)
         if math.isfinite(p[0]) and p[0] > 0:
@@ -330,14 +350,16 @@ class CommandHandler:
         reply.to_sender.append(self._factory.mav.message_interval_encode(msg_id & 0xFFFF, interval_us))
         return reply
 
-    def _request_message(self, p1: float) -> CommandReply:
+    def _request_message(self, p1: float, p2: float = 0.0) -> CommandReply:
         if not math.isfinite(p1) or p1 < 0:
             return CommandReply(CommandResult.denied(_BAD, "REQUEST_MESSAGE: message id required"))
         msg_id = int(p1)
         if not self._factory.can_build(msg_id):
-            log.info("REQUEST_MESSAGE for message %d denied: this vehicle does not send it", msg_id)
-            return CommandReply(CommandResult.denied(CommandReason.NOT_AVAILABLE))
-        msg = self._factory.build(msg_id, self._snapshot())
-        if msg is None:
+            log.info("REQUEST_MESSAGE for message %d: unsupported, this vehicle never sends it", msg_id)
+            return CommandReply(CommandResult.unsupported(CommandReason.NOT_AVAILABLE))
+        msgs = self._factory.build_requested(msg_id, p2, self._snapshot())
+        if not msgs:
+            if msg_id == MSG_ID_AVAILABLE_MODES:
+                return CommandReply(CommandResult.denied(_BAD, f"REQUEST_MESSAGE: no mode index {p2!r}"))
             return CommandReply(CommandResult.rejected(CommandReason.NOT_AVAILABLE))
-        return CommandReply(CommandResult.ok(), to_sender=[msg])
+        return CommandReply(CommandResult.ok(), to_sender=msgs)

@@ -325,7 +325,8 @@ class MessageFactory:
         return self._mav
 
     def can_build(self, msg_id: int) -> bool:
-        return msg_id in self._builders
+        """True for every message this vehicle sends (on request: AVAILABLE_MODES, by index)."""
+        return msg_id in self._builders or msg_id == MSG_ID_AVAILABLE_MODES
 
     def build(self, msg_id: int, snap: Snapshot) -> mavlink2.MAVLink_message | None:
         """The message ``msg_id`` now, or None if it cannot be sent yet (e.g. no position before the

@@ -14,6 +14,7 @@ from stack import GcsClient, Stack, armed, px4_sub_mode
 
 POS_ONLY = 0b111000 | 0b111000000 | 2048  # ignore velocity, acceleration, yaw rate
 HOME_LAT, HOME_LON = 47.397742, 8.545594
+HOME_ALT_AMSL_M = 488.0
 
 
 def wait_armable(c: GcsClient) -> None:
@@ -25,7 +26,7 @@ def arm_and_take_off(c: GcsClient, alt_m: float) -> None:
     wait_armable(c)
     ack = c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, [1])
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED
-    ack = c.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [alt_m])
+    ack = c.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [HOME_ALT_AMSL_M + alt_m])  # PX4: p7 is AMSL
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED
     assert c.wait_heartbeat(lambda h: px4_sub_mode(h) == 3, timeout_s=60.0) is not None, "no HOLD after takeoff"
 

@@ -240,7 +240,7 @@ def test_mode_change_by_px4_and_arducopter_numbers(gcs: GcsClient) -> None:
     ack = gcs.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, [1])
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED
     try:
-        ack = gcs.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [3.0])
+        ack = gcs.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [488.0 + 3.0])  # PX4: p7 is AMSL (home 488 m)
         assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED
         hb = gcs.wait_heartbeat(lambda h: px4_sub_mode(h) == 3, timeout_s=30.0)  # HOLD after the climb
         assert hb is not None and armed(hb)
