@@ -9,7 +9,9 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.flight.core` (auto-disarm COM_DISARM_*, link-loss timeouts and actions COM_DL_LOSS_T, NAV_DLL_ACT,
   COM_OF_LOSS_T, COM_OBL_ACT, land detector LNDMC_*, WE_TYPE),
 - :mod:`autopilot.flight.battery` (BAT_*),
-- :mod:`autopilot.estimation.base` (EST_SOURCE).
+- :mod:`autopilot.estimation.base` (EST_SOURCE),
+- :mod:`autopilot.model.vehicle_setup` (PX4's setup facts: SYS_AUTOSTART, CAL_ACC0_ID, CAL_GYRO0_ID, CAL_MAG0_ID,
+  COM_RC_IN_MODE; fixed).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -23,11 +25,12 @@ from autopilot.estimation import base as estimation
 from autopilot.flight import battery, core
 from autopilot.guidance import planner as guidance
 from autopilot.mission import sequencer
+from autopilot.model import vehicle_setup
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS
+    + estimation.PARAMS + vehicle_setup.PARAMS
 )
 
 

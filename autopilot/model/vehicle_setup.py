@@ -21,7 +21,7 @@ and says, with PX4's meaning, what is true:
 - ``COM_RC_IN_MODE`` 1: PX4 "MAVLink joystick only" (no RC receiver). This vehicle has no manual mode, so
   MANUAL_CONTROL is accepted and ignored; the value also tells QGC not to ask for RC calibration.
 
-Nothing reads these values; they set no behaviour. :mod:`autopilot.flight.param_table` adds them to the table.
+Nothing reads these values; they set no behaviour. :mod:`autopilot.flight.param_table` lists them last.
 """
 
 from __future__ import annotations
