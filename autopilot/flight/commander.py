@@ -403,7 +403,8 @@ def _hold(c: Commander, cmd: Hold, t_s: float) -> CommandResult:
         return r
     if not c.armed and not c.on_ground():
         return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed in the air")
-    if c.mode is FlightMode.HOLD:
+    moving = c.flying and c.guidance.plan_name != "hold" and not c.guidance.finished(t_s)
+    if c.mode is FlightMode.HOLD and not moving:  # a go-to (DO_REPOSITION) flies in HOLD: it stops here
         return CommandResult.ok(CommandReason.ALREADY_HOLDING)
     assert c.state is not None
     c.set_mode(FlightMode.HOLD)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from autopilot.flight.core import AutopilotCore, Event, MissionItemReached, ModeChanged, StatusText, VehicleStatus
-from autopilot.flight.modes import FlightMode, MavLandedState, MavResult
+from autopilot.flight.modes import CommandReason, FlightMode, MavLandedState, MavResult
 from autopilot.flight.param_table import make_param_store
 from autopilot.hil.lockstep import AutopilotSide, FrameKind
 from autopilot.hil.records import HilActuatorControls, SimFrame
@@ -422,6 +422,17 @@ def test_takeoff_while_disarmed_is_flown_when_armed_and_hold_on_the_ground(airfr
     status = f.run_until(lambda s: s.mode is FlightMode.HOLD, 15.0)
     assert status.alt_rel_m == pytest.approx(4.0, abs=0.1) and status.armed
     assert f.modes() == [FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.HOLD]
+    # a go-to flies in HOLD mode; Hold (QGC's pause) during it stops the vehicle where it is
+    lat, lon, _ = geodetic_from_ned(HOME, (40.0, 0.0, 0.0))
+    assert f.core.reposition(lat, lon, None).accepted
+    f.run(3.0)
+    paused = f.core.hold()
+    assert paused.accepted and paused.reason is not CommandReason.ALREADY_HOLDING
+    f.run(6.0)
+    north = f.core.status().pos_ned_m[0]
+    f.run(4.0)
+    assert 2.0 < north < 25.0 and abs(f.core.status().pos_ned_m[0] - north) < 0.1
+    assert f.core.hold().reason is CommandReason.ALREADY_HOLDING
     # a takeoff kept while disarmed is dropped by another mode: arming then stays on the ground
     f.core.land()
     f.run_until(lambda s: not s.armed, 30.0)
