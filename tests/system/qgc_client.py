@@ -46,6 +46,8 @@ Flying (``FirmwarePlugin.cc``, ``PX4FirmwarePlugin.cc``, ``Vehicle.cc``):
   (``_mavCommandResult``).
 - Start mission (``startMission``): mode Mission, then arm (and validate).
 - Pause (``pauseVehicle``): ``COMMAND_LONG DO_REPOSITION`` p1 -1, p2 CHANGE_MODE (1), p3 0, p4-p7 NaN.
+- Change altitude (``guidedModeChangeAltitude``): pause, then DO_REPOSITION with a NaN position and the new
+  AMSL altitude (home altitude + relative altitude + change).
 - Go to (``guidedModeGotoLocation``): with the COMMAND_INT bit, ``COMMAND_INT DO_REPOSITION`` frame GLOBAL (0),
   p1 -1, p2 CHANGE_MODE, p3 0, p4 NaN, x/y = lat/lon degE7, z = the vehicle's AMSL altitude (else the same
   as COMMAND_LONG with float degrees).
@@ -271,6 +273,16 @@ class QgcClient(GcsClient):
         nan = math.nan
         return self.command_ack(dev.MAV_CMD_DO_REPOSITION, [-1, dev.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0,
                                                             nan, nan, nan, nan])
+
+    def change_altitude(self, change_m: float, home_alt_amsl_m: float, alt_rel_m: float) -> Any:
+        """``guidedModeChangeAltitude`` (pause first): DO_REPOSITION with a NaN position, then on ACCEPTED one with
+        the new AMSL altitude (home's AMSL altitude + the relative altitude + the change). The second ACK."""
+        ack = self.pause()
+        if ack is None or ack.result != dev.MAV_RESULT_ACCEPTED:
+            raise QgcError("Unable to pause vehicle.")
+        nan = math.nan
+        return self.command_ack(dev.MAV_CMD_DO_REPOSITION, [-1, dev.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0,
+                                                            nan, nan, nan, home_alt_amsl_m + alt_rel_m + change_m])
 
     def goto(self, lat_deg: float, lon_deg: float) -> Any:
         """``guidedModeGotoLocation``: DO_REPOSITION at the current AMSL altitude, as COMMAND_INT if capable."""
