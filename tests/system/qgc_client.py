@@ -433,7 +433,9 @@ class InitialConnect:
             if msg is not None:
                 r.param_count = int(msg.param_count)
                 by_index[int(msg.param_index)] = (msg.param_id, float(msg.param_value))
-                continue
+                if len(by_index) < r.param_count:
+                    continue
+                break  # every index received: the initial load is complete
             missing = [i for i in range(r.param_count) if i not in by_index and retries.get(i, 0) < PARAM_RETRIES]
             if not missing:
                 break
