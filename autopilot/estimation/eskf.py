@@ -17,7 +17,7 @@ reset (:mod:`.eskf_math`). PX4 EKF2's structure and parameters (:mod:`.eskf_para
   with ``innov^2 / (gate^2 S) <= 1`` (ECL ``vel_pos_fusion.cpp``); horizontal position and velocity are reset
   to GPS when aiding starts or resumes, and the position after ``POS_RESET_AFTER_REJECT_S`` of rejections (ECL
   ``reset_timeout_max``).
-- **Barometer**: averaged and fused at ``BARO_FUSION_PERIOD_US`` (EKF2: at most 20 Hz).
+- **Barometer**: the latest sample fused every ``BARO_FUSION_PERIOD_US`` (EKF2: at most 20 Hz).
 - **Magnetometer heading**: fused at ``MAG_FUSION_PERIOD_US`` as a yaw measurement (EKF2's heading fusion).
 - **No aiding**: after ``EKF2_NOAID_TOUT`` without GPS position or velocity, the horizontal position is invalid
   and a constant position is fused with ``EKF2_NOAID_NOISE`` (EKF2's fake position, CONST_POS_MODE); before
@@ -88,7 +88,8 @@ class Eskf:
         elif last is not None and t > last:
             imu = sensors.imu
             nominal.propagate(imu.accel_frd_m_s2, imu.gyro_frd_rad_s, (t - last) * 1e-6)
-            if aiding.step(sensors, origin, t):
+            if t >= aiding.next_event_usec or sensors.gps is not None:
+                aiding.step(sensors, origin, t)
                 self._status = None
         p, v = nominal.pos, nominal.vel
         self._state = VehicleState(t * 1e-6, p, v, nominal.q, nominal.rate, nominal.specific_force)

@@ -17,7 +17,14 @@ from autopilot.estimation.eskf_params import EskfConfig
 from autopilot.estimation.eskf_state import NominalState, euler_of, wrap_pi
 from autopilot.estimation.gps_checks import GpsChecks
 from autopilot.hil.sensor_adapter import GpsSample, SensorFrame
-from autopilot.model.frames import GeoPoint, Vec3, ned_from_geodetic, quat_from_euler, rotate_frd_to_ned
+from autopilot.model.frames import (
+    GeoPoint,
+    Vec3,
+    ned_from_geodetic,
+    quat_from_euler,
+    quat_to_rotation_matrix,
+    rotate_frd_to_ned,
+)
 
 ALIGN_TIME_S = 0.2
 """IMU/mag/baro averaging before the filter starts (the vehicle is assumed still)."""
@@ -29,6 +36,7 @@ TILT_ALIGNED_SD_RAD = math.radians(3.0)
 """ECL control.cpp: tilt is aligned when its variance is below (3 deg)^2."""
 DELAY_HORIZON_US = 300_000
 BARO_FUSION_PERIOD_US = 50_000
+"""Baro fused at 20 Hz (EKF2: at most 20 Hz), the latest sample."""
 MAG_FUSION_PERIOD_US = 100_000
 FAKE_POS_PERIOD_US = 200_000
 FAKE_POS_NOISE_ON_GROUND_M = 0.5
@@ -104,7 +112,7 @@ class Aiding:
         self.p = np.zeros((em.N_ERR, em.N_ERR))
         self.origin: GeoPoint | None = None
         self._buffer: deque[tuple[int, Vec3, Vec3]] = deque()
-        self._q_cache: tuple[float, np.ndarray] | None = None
+        self._f_cache: tuple[float, np.ndarray, np.ndarray] | None = None
         self.gps_aiding = False
         """GPS (position or velocity) fused within EKF2_NOAID_TOUT."""
         self.gps_ever_used = False
@@ -116,68 +124,68 @@ class Aiding:
         self.gps_glitch = False
         self.resets = 0
         """Position/velocity resets to GPS (ODOMETRY reset_counter)."""
-        self._next_baro_usec = self._next_mag_usec = self._next_fake_usec = 0
-        self._baro_sum = 0.0
-        self._baro_n = 0
+        self._next_predict_usec = self._next_baro_usec = self._next_mag_usec = self._next_fake_usec = 0
+        self.next_event_usec = 0
 
     def configure(self, config: EskfConfig) -> None:
         self.config = config
         self.gps_checks.config = config
-        self._q_cache = None
+        self._f_cache = None
 
     def start(self, nominal: NominalState, p0: np.ndarray, t: int, origin: GeoPoint) -> None:
         self.nominal = nominal
         self.p = p0
         self.origin = origin
+        self._next_predict_usec = t + self.config.predict_period_usec
         self._next_baro_usec = t + BARO_FUSION_PERIOD_US
         self._next_mag_usec = t + MAG_FUSION_PERIOD_US
         self._next_fake_usec = t + FAKE_POS_PERIOD_US
         self._buffer.append((t, nominal.pos, nominal.vel))
+        self._schedule()
+
+    def _schedule(self) -> None:
+        """The next time :meth:`step` has something to do without a GPS fix (``next_event_usec``)."""
+        deadline = (self.last_aid_usec + self.config.no_aid_timeout_usec + 1 if self.gps_aiding
+                    else self._next_fake_usec)
+        self.next_event_usec = min(self._next_predict_usec, self._next_baro_usec, self._next_mag_usec, deadline)
 
     # ---- per frame --------------------------------------------------------------------------------
-    def step(self, s: SensorFrame, origin: GeoPoint, t: int) -> bool:
-        """Predict and fuse what is due after the nominal state was propagated to ``t``; True if anything ran."""
+    def step(self, s: SensorFrame, origin: GeoPoint, t: int) -> None:
+        """Predict and fuse what is due after the nominal state was propagated to ``t``. Call it when the frame
+        carries a GPS fix or ``t >= next_event_usec``."""
         n = self.nominal
         assert n is not None
-        changed = False
-        if n.d_t * 1e6 >= self.config.predict_period_usec - 1:
+        if t >= self._next_predict_usec:
             self._predict(n, t)
-            changed = True
-        baro = s.baro
-        if baro is not None:
-            self._baro_sum += baro.alt_amsl_m
-            self._baro_n += 1
-            if t >= self._next_baro_usec:
-                self._fuse_baro(n, t)
-                changed = True
+            self._next_predict_usec = t + self.config.predict_period_usec
+        if s.baro is not None and t >= self._next_baro_usec:
+            self._fuse_baro(n, s.baro.alt_amsl_m, t)
         if s.mag is not None and t >= self._next_mag_usec:
             self._fuse_heading(n, s.mag.field_frd_gauss, t)
-            changed = True
         if s.gps is not None:
             self._gps(n, s.gps, origin, t)
-            changed = True
         if self.gps_aiding and t - self.last_aid_usec > self.config.no_aid_timeout_usec:
             self.gps_aiding = False
             self.hold_pos = n.pos
-            changed = True
         if not self.gps_aiding and t >= self._next_fake_usec:
             self._fuse_fake_pos(n, t)
-            changed = True
-        return changed
+        self._schedule()
 
     def _predict(self, n: NominalState, t: int) -> None:
         c = self.config
         dt = n.d_t
-        cache = self._q_cache
+        cache = self._f_cache
         if cache is None or abs(cache[0] - dt) > 1e-9:
-            cache = (dt, em.process_noise(dt, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.gyro_bias_noise_rad_s2,
-                                          c.accel_bias_noise_m_s3, c.baro_offset_noise_m_s))
-            self._q_cache = cache
-        self.p = em.predict_covariance(self.p, n.rotation(), n.d_angle, n.d_vel, dt, cache[1])
+            q = em.process_noise(dt, c.gyro_noise_rad_s, c.accel_noise_m_s2, c.gyro_bias_noise_rad_s2,
+                                 c.accel_bias_noise_m_s3, c.baro_offset_noise_m_s)
+            cache = (dt, q, em.transition(((1.0, 0.0, 0.0),) * 3, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), dt))
+            self._f_cache = cache
+        f = em.transition(quat_to_rotation_matrix(n.q), n.d_angle, n.d_vel, dt, cache[2])
+        self.p = em.predict_covariance(self.p, f, cache[1])
         n.clear_deltas()
         buf = self._buffer
         buf.append((t, n.pos, n.vel))
-        while buf and t - buf[0][0] > DELAY_HORIZON_US:
+        if t - buf[0][0] > DELAY_HORIZON_US:
             buf.popleft()
 
     def delayed(self, t_usec: int) -> tuple[Vec3, Vec3]:
@@ -202,10 +210,8 @@ class Aiding:
         return innovation * innovation / (gate_sd * gate_sd * em.innovation_variance(self.p, h, r))
 
     # ---- barometer, heading, fake position ----------------------------------------------------------
-    def _fuse_baro(self, n: NominalState, t: int) -> None:
+    def _fuse_baro(self, n: NominalState, z: float, t: int) -> None:
         assert self.origin is not None
-        z = self._baro_sum / self._baro_n
-        self._baro_sum, self._baro_n = 0.0, 0
         self._next_baro_usec = t + BARO_FUSION_PERIOD_US
         h = em.unit_row(POS + 2, -1.0)
         h[BARO] = 1.0

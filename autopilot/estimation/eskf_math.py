@@ -36,18 +36,47 @@ def skew(x: float, y: float, z: float) -> np.ndarray:
     return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
 
 
-def predict_covariance(p: np.ndarray, r_ned_frd: np.ndarray, d_angle: tuple[float, float, float],
-                       d_vel: tuple[float, float, float], dt_s: float, q_diag: np.ndarray) -> np.ndarray:
-    """``F P F^T + Q`` over ``dt_s``; ``q_diag`` is Q's diagonal for this interval (:func:`process_noise`)."""
-    f = _EYE.copy()
-    f[POS:POS + 3, VEL:VEL + 3] = _I3 * dt_s
-    f[VEL:VEL + 3, ATT:ATT + 3] = -r_ned_frd @ skew(*d_vel)
-    f[VEL:VEL + 3, ABIAS:ABIAS + 3] = -r_ned_frd * dt_s
-    f[ATT:ATT + 3, ATT:ATT + 3] = _I3 - skew(*d_angle)
-    f[ATT:ATT + 3, GBIAS:GBIAS + 3] = -_I3 * dt_s
+def _f_indices() -> np.ndarray:
+    """Flat indices into F of the entries :func:`predict_covariance` sets: F[v, theta], F[v, a_b], F[theta, theta]."""
+    idx = []
+    for r0, c0 in ((VEL, ATT), (VEL, ABIAS), (ATT, ATT)):
+        idx += [(r0 + i) * N_ERR + c0 + j for i in range(3) for j in range(3)]
+    return np.array(idx)
+
+
+_F_IDX = _f_indices()
+_DIAG_IDX = np.arange(N_ERR) * (N_ERR + 1)
+
+
+def transition(r: tuple[tuple[float, float, float], ...], d_angle: tuple[float, float, float],
+               d_vel: tuple[float, float, float], dt_s: float, f: np.ndarray | None = None) -> np.ndarray:
+    """F over one prediction interval (Sola eq. 269, see the module docstring); ``f`` (reused when given) must
+    hold the constant blocks (identity, ``F[p, v] = I dt``, ``F[theta, w_b] = -I dt``) for this ``dt_s``."""
+    if f is None:
+        f = _EYE.copy()
+        f[POS:POS + 3, VEL:VEL + 3] = _I3 * dt_s
+        f[ATT:ATT + 3, GBIAS:GBIAS + 3] = -_I3 * dt_s
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    x, y, z = d_vel
+    ax, ay, az = d_angle
+    # -R [dV]x, row by row: -(R @ [[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    f.flat[_F_IDX] = (
+        -(r01 * z - r02 * y), -(r02 * x - r00 * z), -(r00 * y - r01 * x),
+        -(r11 * z - r12 * y), -(r12 * x - r10 * z), -(r10 * y - r11 * x),
+        -(r21 * z - r22 * y), -(r22 * x - r20 * z), -(r20 * y - r21 * x),
+        -r00 * dt_s, -r01 * dt_s, -r02 * dt_s, -r10 * dt_s, -r11 * dt_s, -r12 * dt_s,
+        -r20 * dt_s, -r21 * dt_s, -r22 * dt_s,
+        1.0, az, -ay, -az, 1.0, ax, ay, -ax, 1.0,   # I - [dA]x
+    )
+    return f
+
+
+def predict_covariance(p: np.ndarray, f: np.ndarray, q_diag: np.ndarray) -> np.ndarray:
+    """``F P F^T + Q``; ``q_diag`` is Q's diagonal for this interval (:func:`process_noise`). Not symmetrised
+    here (F P F^T of a symmetric P is symmetric to rounding): :func:`fuse_sequential` symmetrises."""
     out = f @ p @ f.T
-    out[np.diag_indices(N_ERR)] += q_diag
-    return 0.5 * (out + out.T)
+    out.flat[_DIAG_IDX] += q_diag
+    return out
 
 
 def process_noise(dt_s: float, gyro: float, accel: float, gyro_bias: float, accel_bias: float,

@@ -25,8 +25,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("EKF2_ACC_B_NOISE", 0.003, 0.0, 0.01, "m/s^3", "Process noise of the accelerometer bias (EKF2)"),
     ParamSpec("EKF2_BAR_B_NOISE", 0.005, 0.0, 0.1, "m/s",
               "Process noise of the barometer height offset (random walk; ours, observable through GPS height)"),
-    ParamSpec("EKF2_GPS_P_NOISE", 0.5, 0.01, 10.0, "m",
-              "Lower limit of the GPS position noise; the fix's eph/epv are used when larger (EKF2)"),
+    ParamSpec("EKF2_GPS_P_NOISE", 3.0, 0.01, 10.0, "m",
+              "Lower limit of the GPS position noise; the fix's eph/epv are used when larger (EKF2 default 0.5: "
+              "a receiver's error is correlated over tens of seconds, which a filter that takes each fix as "
+              "independent can only be consistent with if the noise is inflated, here to 3 m)"),
     ParamSpec("EKF2_GPS_V_NOISE", 0.3, 0.01, 5.0, "m/s", "GPS velocity noise (EKF2)"),
     ParamSpec("EKF2_GPS_P_GATE", 5.0, 1.0, 10.0, "SD", "GPS position innovation gate (EKF2)"),
     ParamSpec("EKF2_GPS_V_GATE", 5.0, 1.0, 10.0, "SD", "GPS velocity innovation gate (EKF2)"),
@@ -65,7 +67,7 @@ class EskfConfig:
     gyro_bias_noise_rad_s2: float = 0.001
     accel_bias_noise_m_s3: float = 0.003
     baro_offset_noise_m_s: float = 0.005
-    gps_pos_noise_m: float = 0.5
+    gps_pos_noise_m: float = 3.0
     gps_vel_noise_m_s: float = 0.3
     gps_pos_gate_sd: float = 5.0
     gps_vel_gate_sd: float = 5.0
