@@ -44,9 +44,10 @@ COLUMNS: tuple[str, ...] = (
     "pressure_hpa", "pressure_alt_m", "temperature_c",
     "gps", "gps_time_usec", "gps_lat_deg", "gps_lon_deg", "gps_alt_m",
     "gps_vel_n_m_s", "gps_vel_e_m_s", "gps_vel_d_m_s",
+    "gps_eph_m", "gps_epv_m", "gps_satellites", "gps_fix_type",
 )
 HEADER = ",".join(COLUMNS) + "\n"
-_NO_GPS = ",0,nan,nan,nan,nan,nan,nan,nan"
+_NO_GPS = ",0,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan"
 
 
 def format_row(state: PlantState, readings: SensorReadings, commands: Sequence[float], armed: bool,
@@ -67,7 +68,8 @@ def format_row(state: PlantState, readings: SensorReadings, commands: Sequence[f
     if gps is None:
         return line + _NO_GPS + "\n"
     vn, ve, vd = gps.vel_ned_m_s
-    return f"{line},1,{gps.time_usec},{gps.lat_deg!r},{gps.lon_deg!r},{gps.alt_m!r},{vn!r},{ve!r},{vd!r}\n"
+    return (f"{line},1,{gps.time_usec},{gps.lat_deg!r},{gps.lon_deg!r},{gps.alt_m!r},{vn!r},{ve!r},{vd!r},"
+            f"{gps.eph_m!r},{gps.epv_m!r},{gps.satellites},{gps.fix_type}\n")
 
 
 class FrameLog:
