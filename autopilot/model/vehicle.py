@@ -67,6 +67,16 @@ class SensorSpec:
     gps_horizontal_noise_m: float
     gps_vertical_noise_m: float
     gps_velocity_noise_m_s: float
+    gyro_turn_on_bias_rad_s: float = 0.0
+    """Standard deviation per axis of the gyro bias drawn at power-on (each reset)."""
+    accel_turn_on_bias_m_s2: float = 0.0
+    baro_drift_hpa_sqrt_s: float = 0.0
+    """Random walk of the barometer's pressure offset (hPa per sqrt(s))."""
+    gps_horizontal_correlated_m: float = 0.0
+    """Standard deviation per axis of the GPS position error's time-correlated (first-order Gauss-Markov) part."""
+    gps_vertical_correlated_m: float = 0.0
+    gps_correlation_time_s: float = 1.0
+    """Time constant of the Gauss-Markov GPS position error."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -218,6 +228,12 @@ def _sensor_spec(sens: dict[str, Any], source: str) -> SensorSpec:
         gps_horizontal_noise_m=n(sens, "gps_horizontal_noise_m", "sensors.", 0.0, 100.0),
         gps_vertical_noise_m=n(sens, "gps_vertical_noise_m", "sensors.", 0.0, 100.0),
         gps_velocity_noise_m_s=n(sens, "gps_velocity_noise_m_s", "sensors.", 0.0, 10.0),
+        gyro_turn_on_bias_rad_s=n(sens, "gyro_turn_on_bias_rad_s", "sensors.", 0.0, 1.0),
+        accel_turn_on_bias_m_s2=n(sens, "accel_turn_on_bias_m_s2", "sensors.", 0.0, 5.0),
+        baro_drift_hpa_sqrt_s=n(sens, "baro_drift_hpa_sqrt_s", "sensors.", 0.0, 1.0),
+        gps_horizontal_correlated_m=n(sens, "gps_horizontal_correlated_m", "sensors.", 0.0, 100.0),
+        gps_vertical_correlated_m=n(sens, "gps_vertical_correlated_m", "sensors.", 0.0, 100.0),
+        gps_correlation_time_s=n(sens, "gps_correlation_time_s", "sensors.", 0.0, 3600.0, lo_open=True),
     )
 
 

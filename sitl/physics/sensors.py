@@ -7,16 +7,21 @@ exact (no white noise, no bias), and no random numbers are drawn.
   level) + bias + white noise; gyroscope = body rate + bias + white noise. White noise has the
   standard deviation ``density * sqrt(1 / interval)`` for a sample that represents the interval since
   the previous one (``sigma = density * sqrt(rate)``); each bias is a random walk,
-  ``b += bias_random_walk * sqrt(interval) * n``, starting at zero.
+  ``b += bias_random_walk * sqrt(interval) * n``, starting at a turn-on bias drawn at each reset
+  (``*_turn_on_bias_*`` standard deviation per axis).
 - Magnetometer (FRD, gauss): the configured NED field rotated into the body + white noise
   (``mag_noise_gauss`` per sample).
 - Barometer: ISA troposphere, ``T = 288.15 K - 0.0065 K/m * h`` and
   ``p = 1013.25 hPa * (T / 288.15 K)^5.255877`` at the altitude AMSL ``h``; white noise
   ``baro_noise_hpa`` on the pressure; ``pressure_alt_m`` is the ISA altitude of the *measured* pressure
-  (so it carries the noise, as a real baro altitude does); the temperature is the ISA value, exact.
+  (so it carries the noise, as a real baro altitude does); the pressure also drifts: an offset that is a
+  random walk (``baro_drift_hpa_sqrt_s``), zero at reset; the temperature is the ISA value, exact.
 - GPS: sampled on its own grid (every ``1 / gps_rate_hz``), from the true state at the sample time,
-  delivered ``gps_latency_s`` later (a delay buffer); white noise per axis (horizontal, vertical,
-  velocity sigmas); ``eph_m``/``epv_m`` report those sigmas (0 without noise). The latency applies with
+  delivered ``gps_latency_s`` later (a delay buffer); the position error is a first-order Gauss-Markov
+  process per axis (``gps_*_correlated_m`` standard deviation, ``gps_correlation_time_s``; started in its
+  stationary distribution at reset: atmospheric and multipath errors wander over tens of seconds) plus
+  white noise (``gps_horizontal_noise_m``, ``gps_vertical_noise_m``); the velocity has white noise;
+  ``eph_m``/``epv_m`` report the total position sigmas (0 without noise). The latency applies with
   or without noise: it is a property of the receiver, not noise.
 """
 
@@ -115,13 +120,24 @@ class SensorModel:
         self.reset()
 
     def reset(self) -> None:
-        """Biases back to zero, GPS buffer emptied; the Generator is not reseeded."""
+        """New turn-on biases and GPS error (drawn; zero without noise), baro drift zero, GPS buffer emptied; the
+        Generator is not reseeded."""
         self._accel_bias: Vec3 = (0.0, 0.0, 0.0)
         self._gyro_bias: Vec3 = (0.0, 0.0, 0.0)
+        self._baro_offset_hpa = 0.0
+        self._gps_error: Vec3 = (0.0, 0.0, 0.0)
         self._next_gps_usec = 0
         self._gps_queue: deque[tuple[int, GpsReading]] = deque()
         self._batch: list[float] = []
         self._ni = 0
+        if self.noise:
+            spec = self.spec
+            n = self._normals(9)
+            sa, sg = spec.accel_turn_on_bias_m_s2, spec.gyro_turn_on_bias_rad_s
+            self._accel_bias = (sa * n[0], sa * n[1], sa * n[2])
+            self._gyro_bias = (sg * n[3], sg * n[4], sg * n[5])
+            sh, sv = spec.gps_horizontal_correlated_m, spec.gps_vertical_correlated_m
+            self._gps_error = (sh * n[6], sh * n[7], sv * n[8])
 
     def _normals(self, count: int) -> list[float]:
         """The next ``count`` standard normals of the Generator (drawn in batches: cheaper per frame, and
@@ -192,16 +208,16 @@ class SensorModel:
     def _add_noise(self, interval_s: float, fx: float, fy: float, fz: float, gx: float, gy: float, gz: float,
                    mx: float, my: float, mz: float, pressure: float) -> tuple[float, float, float, float, float, float,
                                                                          float, float, float, float]:
-        """The true values with the biases (one random-walk step over ``interval_s``) and white noise added:
-        specific force, rates, magnetic field, pressure."""
+        """The true values with the biases (one random-walk step over ``interval_s``), the baro drift and white noise
+        added: specific force, rates, magnetic field, pressure."""
         spec = self.spec
-        # the next 16 standard normals of the batch (see _normals), unpacked
+        # the next 17 standard normals of the batch (see _normals), unpacked
         i = self._ni
-        if i + 16 > len(self._batch):
+        if i + 17 > len(self._batch):
             self._refill()
             i = 0
-        self._ni = i + 16
-        (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15) = self._batch[i:i + 16]
+        self._ni = i + 17
+        (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15, n16) = self._batch[i:i + 17]
         root_dt = math.sqrt(interval_s)
         rw_a = spec.accel_bias_random_walk_m_s3_sqrt_hz * root_dt
         rw_g = spec.gyro_bias_random_walk_rad_s2_sqrt_hz * root_dt
@@ -217,7 +233,8 @@ class SensorModel:
         gx, gy, gz = gx + bg0 + sg * n9, gy + bg1 + sg * n10, gz + bg2 + sg * n11
         sm = spec.mag_noise_gauss
         mx, my, mz = mx + sm * n12, my + sm * n13, mz + sm * n14
-        pressure += spec.baro_noise_hpa * n15
+        self._baro_offset_hpa += spec.baro_drift_hpa_sqrt_s * root_dt * n16
+        pressure += self._baro_offset_hpa + spec.baro_noise_hpa * n15
         return fx, fy, fz, gx, gy, gz, mx, my, mz, pressure
 
     def _gps(self, time_usec: int, pos_ned_m: Vec3, vel_ned_m_s: Vec3) -> GpsReading | None:
@@ -236,10 +253,18 @@ class SensorModel:
         vn, ve, vd = vel_ned_m_s
         eph = epv = 0.0
         if self.noise:
-            n = self._normals(6)
-            eph, epv, sv = spec.gps_horizontal_noise_m, spec.gps_vertical_noise_m, spec.gps_velocity_noise_m_s
-            pn, pe, pd = pn + eph * n[0], pe + eph * n[1], pd + epv * n[2]
+            n = self._normals(9)
+            wh, wv, sv = spec.gps_horizontal_noise_m, spec.gps_vertical_noise_m, spec.gps_velocity_noise_m_s
+            ch, cv = spec.gps_horizontal_correlated_m, spec.gps_vertical_correlated_m
+            # first-order Gauss-Markov over one GPS period: e <- phi e + sigma sqrt(1 - phi^2) n
+            phi = math.exp(-self._gps_period_usec * 1e-6 / spec.gps_correlation_time_s)
+            k = math.sqrt(1.0 - phi * phi)
+            en, ee, ed = self._gps_error
+            en, ee, ed = phi * en + ch * k * n[6], phi * ee + ch * k * n[7], phi * ed + cv * k * n[8]
+            self._gps_error = (en, ee, ed)
+            pn, pe, pd = pn + en + wh * n[0], pe + ee + wh * n[1], pd + ed + wv * n[2]
             vn, ve, vd = vn + sv * n[3], ve + sv * n[4], vd + sv * n[5]
+            eph, epv = math.hypot(wh, ch), math.hypot(wv, cv)
         lat, lon, alt = geodetic_from_ned(self.home, (pn, pe, pd))
         return GpsReading(time_usec=time_usec, lat_deg=lat, lon_deg=lon, alt_m=alt, vel_ned_m_s=(vn, ve, vd),
                           eph_m=eph, epv_m=epv)

@@ -6,6 +6,7 @@ Every flight starts in hover (rotors at the hover speed) at 3 m altitude, yaw as
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -145,6 +146,9 @@ def test_adaptive_reduces_the_wrong_mass_z_error(airframe: Airframe) -> None:
 
 
 def test_wind_estimate_converges(airframe: Airframe) -> None:
+    # The wind observer reads the raw specific force; an accelerometer turn-on bias (unobservable in a hover, so not
+    # removed by the estimator either) would read as a wind force: this test is about the observer, so none.
+    airframe = dataclasses.replace(airframe, sensors=dataclasses.replace(airframe.sensors, accel_turn_on_bias_m_s2=0.0))
     # GIVEN a steady 3 m/s wind from the south-west (toward north-east) on a hovering vehicle, noisy sensors
     wind = (3.0 / math.sqrt(2.0), 3.0 / math.sqrt(2.0), 0.0)
     result, steps = fly_to(airframe, "fl", START, 6.0, wind=WindConfig(mean_ned_m_s=wind), estimator="drag",

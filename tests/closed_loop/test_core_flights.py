@@ -341,6 +341,9 @@ def test_touchdown_is_detected_in_any_mode(airframe: Airframe) -> None:
 
 
 def test_wind_estimate_fed_to_the_controller_cancels_a_steady_wind(airframe: Airframe) -> None:
+    # The wind observer reads the raw specific force; an accelerometer turn-on bias (unobservable in a hover, so not
+    # removed by the estimator either) would read as a wind force: this test is about the observer, so none.
+    airframe = replace(airframe, sensors=replace(airframe.sensors, accel_turn_on_bias_m_s2=0.0))
     from sitl.physics.wind import WindConfig
 
     errors = {}

@@ -60,10 +60,14 @@ def test_log_rows_match_the_result(airframe: Airframe, tmp_path: Path) -> None:
     np.testing.assert_array_equal(log["pos_d_m"], result.pos_ned_m[:, 2])
     np.testing.assert_array_equal(log["cmd2"], result.commands[:, 2])
     assert np.all(log["armed"] == 1) and np.all(log["reset"] == 0)
-    # GPS at 10 Hz with 0.1 s latency: fixes measured at 0, 0.1, ... s arrive on the frames 0.1 s later
+    # GPS at its rate with its latency: fixes measured at 0, 1/rate, ... s arrive on the frames a latency later
     gps_rows = log["gps"] == 1
-    np.testing.assert_array_equal(log["time_usec"][gps_rows], [100_000, 200_000, 300_000, 400_000])
-    np.testing.assert_array_equal(log["gps_time_usec"][gps_rows], [0, 100_000, 200_000, 300_000])
+    period_usec = round(1e6 / airframe.sensors.gps_rate_hz)
+    latency_usec = round(airframe.sensors.gps_latency_s * 1e6)
+    delivered = [k * period_usec + latency_usec for k in range(50) if k * period_usec + latency_usec < 500_000]
+    assert len(delivered) >= 2
+    np.testing.assert_array_equal(log["time_usec"][gps_rows], delivered)
+    np.testing.assert_array_equal(log["gps_time_usec"][gps_rows], [t - latency_usec for t in delivered])
 
 
 def test_frames_go_through_the_codec(airframe: Airframe) -> None:

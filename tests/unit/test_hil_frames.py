@@ -133,7 +133,7 @@ def test_a_frame_survives_the_wire_exactly(airframe: Airframe) -> None:
     """Floats are float32 and integers rounded in the frame already: in-process == over UDP."""
     plant = Plant(airframe, PlantConfig(), np.random.default_rng(3))
     seen_gps = 0
-    for k in range(300):
+    for k in range(600):
         r = plant.sensors()
         f = build_frame(plant.state, r, HOME, reset=k == 0)
         datagram = encode(f.sensor, 0, 1, 200) + encode(f.state, 1, 1, 200) + (

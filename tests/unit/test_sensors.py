@@ -62,9 +62,10 @@ def test_plant_accelerometer_reads_minus_g_level_on_the_ground(airframe: Airfram
 
 
 def test_white_noise_matches_the_configured_densities(airframe: Airframe) -> None:
-    # GIVEN no bias random walk, 20k samples at 500 Hz
+    # GIVEN no biases (random walk, turn-on) and no baro drift, 20k samples at 500 Hz
     spec = dataclasses.replace(airframe.sensors, gyro_bias_random_walk_rad_s2_sqrt_hz=0.0,
-                               accel_bias_random_walk_m_s3_sqrt_hz=0.0)
+                               accel_bias_random_walk_m_s3_sqrt_hz=0.0, gyro_turn_on_bias_rad_s=0.0,
+                               accel_turn_on_bias_m_s2=0.0, baro_drift_hpa_sqrt_s=0.0)
     m = model(spec, seed=11)
     dt = 0.002
     n = 20_000
@@ -113,7 +114,7 @@ def test_bias_random_walk_grows_like_sqrt_t(airframe: Airframe) -> None:
 
 def test_gps_rate_latency_and_truth_at_measurement_time(airframe: Airframe) -> None:
     # GIVEN a vehicle flying north at 2 m/s, sampled every 2 ms, GPS at 10 Hz with 100 ms latency, no noise
-    m = model(airframe.sensors, noise=False)
+    m = model(dataclasses.replace(airframe.sensors, gps_rate_hz=10.0, gps_latency_s=0.1), noise=False)
     fixes = []
     for k in range(1001):  # 0 .. 2 s
         t_usec = k * 2000
@@ -132,7 +133,8 @@ def test_gps_rate_latency_and_truth_at_measurement_time(airframe: Airframe) -> N
 
 
 def test_gps_noise_statistics(airframe: Airframe) -> None:
-    spec = dataclasses.replace(airframe.sensors, gps_rate_hz=100.0, gps_latency_s=0.0)
+    spec = dataclasses.replace(airframe.sensors, gps_rate_hz=100.0, gps_latency_s=0.0,
+                               gps_horizontal_correlated_m=0.0, gps_vertical_correlated_m=0.0)
     m = model(spec, seed=13)
     n = 5000
     pos = np.empty((n, 3))
@@ -154,13 +156,15 @@ def test_gps_noise_statistics(airframe: Airframe) -> None:
     assert r.gps.eph_m == spec.gps_horizontal_noise_m and r.gps.epv_m == spec.gps_vertical_noise_m
 
 
-def test_reset_clears_biases_and_the_gps_buffer(airframe: Airframe) -> None:
+def test_reset_draws_new_turn_on_biases(airframe: Airframe) -> None:
     m = model(airframe.sensors, seed=2)
+    first = m.gyro_bias_frd_rad_s
     for k in range(30):
         m.sample(k * 2000, 0.002, ZERO, ZERO, LEVEL, ZERO, REST_FORCE)
-    assert m.gyro_bias_frd_rad_s != ZERO
+    assert m.gyro_bias_frd_rad_s != first
     m.reset()
-    assert m.gyro_bias_frd_rad_s == ZERO and m.accel_bias_frd_m_s2 == ZERO
+    assert m.gyro_bias_frd_rad_s not in (ZERO, first) and m.accel_bias_frd_m_s2 != ZERO
+    assert model(airframe.sensors, noise=False).gyro_bias_frd_rad_s == ZERO
     with pytest.raises(ValueError, match="interval_s"):
         m.sample(0, 0.0, ZERO, ZERO, LEVEL, ZERO, REST_FORCE)
 
@@ -176,3 +180,40 @@ def test_plant_sensor_noise_uses_the_frame_interval(airframe: Airframe) -> None:
         gyro.append(plant.sensors().gyro_frd_rad_s[0])
     # THEN the gyro noise is density * sqrt(250 Hz)
     assert np.std(gyro) == pytest.approx(spec.gyro_noise_density_rad_s_sqrt_hz * math.sqrt(250.0), rel=0.05)
+
+
+def test_turn_on_biases_have_the_configured_spread(airframe: Airframe) -> None:
+    spec = airframe.sensors
+    gyro = np.array([model(spec, seed=s).gyro_bias_frd_rad_s for s in range(400)])
+    accel = np.array([model(spec, seed=s).accel_bias_frd_m_s2 for s in range(400)])
+    assert np.std(gyro) == pytest.approx(spec.gyro_turn_on_bias_rad_s, rel=0.1)
+    assert np.std(accel) == pytest.approx(spec.accel_turn_on_bias_m_s2, rel=0.1)
+
+
+def test_gps_error_is_gauss_markov_with_the_configured_sigma_and_time_constant(airframe: Airframe) -> None:
+    # GIVEN only the correlated part (no white noise), 10 Hz for 2000 s, tau 20 s
+    spec = dataclasses.replace(airframe.sensors, gps_rate_hz=10.0, gps_latency_s=0.0, gps_horizontal_noise_m=0.0,
+                               gps_vertical_noise_m=0.0, gps_correlation_time_s=20.0)
+    m = model(spec, seed=21)
+    north = []
+    for k in range(20_000):
+        r = m.sample(k * 100_000, 0.1, ZERO, ZERO, LEVEL, ZERO, REST_FORCE)
+        assert r.gps is not None
+        north.append(math.radians(r.gps.lat_deg - DEFAULT_HOME.lat_deg) * 6378137.0)
+    e = np.asarray(north)
+    # THEN its std is the configured sigma and the lag-tau autocorrelation is exp(-1)
+    assert np.std(e) == pytest.approx(spec.gps_horizontal_correlated_m, rel=0.15)
+    lag = 200
+    rho = np.corrcoef(e[:-lag], e[lag:])[0, 1]
+    assert rho == pytest.approx(math.exp(-1.0), abs=0.12)
+    assert r.gps.eph_m == pytest.approx(spec.gps_horizontal_correlated_m)
+
+
+def test_baro_drift_is_a_random_walk(airframe: Airframe) -> None:
+    spec = dataclasses.replace(airframe.sensors, baro_noise_hpa=0.0, baro_drift_hpa_sqrt_s=0.01)
+    m = model(spec, seed=22)
+    p0 = isa_pressure_hpa(DEFAULT_HOME.alt_m)
+    drift = np.array([m.sample(k * 50_000, 0.05, ZERO, ZERO, LEVEL, ZERO, REST_FORCE).pressure_hpa - p0
+                      for k in range(20_000)])
+    inc = drift[200::200] - drift[:-200:200]  # 10 s increments
+    assert np.sqrt(np.mean(inc**2)) == pytest.approx(0.01 * math.sqrt(10.0), rel=0.12)
