@@ -29,6 +29,7 @@ import numpy as np
 from autopilot.cli_args import int_in, number_in, positive
 from autopilot.model.frames import DEFAULT_HOME, GeoPoint, Vec3
 from autopilot.model.vehicle import AirframeError, load_airframe
+from sitl.physics import faults
 
 if TYPE_CHECKING:
     from sitl.physics.plant import PlantConfig
@@ -81,6 +82,13 @@ def _gust(text: str) -> tuple[float, float, Vec3]:
     return (start, duration, (n, e, d))
 
 
+def _fault(text: str) -> faults.Fault:
+    try:
+        return faults.parse_fault(text)
+    except faults.FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _nonnegative(text: str) -> float:
     return number_in(text, 0.0, 1e6)
 
@@ -120,6 +128,8 @@ def configure_serve(p: argparse.ArgumentParser) -> None:
     p.add_argument("--physics-rate", type=positive, default=1000.0, metavar="HZ",
                    help="RK4 steps per simulated second, a multiple of the frame rate (default 1000)")
     p.add_argument("--no-noise", action="store_true", help="exact sensors: no noise, no bias")
+    p.add_argument("--fault", type=_fault, action="append", default=[], metavar="SPEC",
+                   help=f"a scheduled fault, repeatable: {faults.SYNTAX} (s, m; see sitl.physics.faults)")
     p.add_argument("--log", type=Path, default=None, metavar="FILE",
                    help="write ground truth, commands and sensors per frame (CSV) to FILE")
     p.add_argument("--timeout-ms", type=positive, default=100.0, metavar="MS",
@@ -163,7 +173,8 @@ def _plant_config(args: argparse.Namespace) -> PlantConfig:
     except ValueError as exc:
         raise UsageError(f"wind options: {exc}") from None
     try:
-        return PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind, home=args.home)
+        return PlantConfig(physics_rate_hz=args.physics_rate, noise=not args.no_noise, wind=wind, home=args.home,
+                           faults=tuple(args.fault))
     except ValueError as exc:
         raise UsageError(f"plant options: {exc}") from None
 

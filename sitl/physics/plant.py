@@ -19,6 +19,7 @@ sequence. Same seed, same calls: bit-identical states and readings.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from sitl.physics.dynamics import (
     motor_speeds_after,
     settle_on_ground,
 )
+from sitl.physics.faults import Fault, FaultSchedule, GpsOff, GpsOffset, MotorFailure
 from sitl.physics.sensors import GpsReading, SensorModel, SensorReadings
 from sitl.physics.wind import Gust, WindConfig, WindModel
 
@@ -84,6 +86,8 @@ class PlantConfig:
     initial_yaw_rad: float = 0.0
     initial_motor_speeds_rad_s: MotorSpeeds = (0.0, 0.0, 0.0, 0.0)
     """Rotor speeds at time 0 (rad/s, motor index order), e.g. hover speed to start a hover in the air."""
+    faults: tuple[Fault, ...] = ()
+    """Scheduled sensor and motor faults (:mod:`sitl.physics.faults`)."""
 
     def __post_init__(self) -> None:
         _finite("PlantConfig.physics_rate_hz", self.physics_rate_hz)
@@ -109,6 +113,9 @@ class PlantConfig:
                              f"got {self.initial_pos_ned_m!r}")
         _finite("PlantConfig.initial_yaw_rad", self.initial_yaw_rad)
         _finite_vec("PlantConfig.initial_motor_speeds_rad_s", self.initial_motor_speeds_rad_s, 4)
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, (GpsOff, GpsOffset, MotorFailure)):
+                raise ValueError(f"PlantConfig.faults[{i}] must be a sitl.physics.faults fault, got {f!r}")
 
     @property
     def physics_period_usec(self) -> int:
@@ -158,6 +165,7 @@ class Plant:
         self._w_max = airframe.motor_speed_max_rad_s
         self._constant_wind = config.wind.is_constant
         self._mean_wind = config.wind.mean_ned_m_s
+        self._faults = FaultSchedule(config.faults) if config.faults else None
         self.reset()
 
     # ---- time ----------------------------------------------------------------------------------
@@ -223,6 +231,11 @@ class Plant:
                                     0.0 if c3 <= 0.0 else w_max if c3 >= 1.0 else c3 * w_max)
         else:
             targets = (0.0, 0.0, 0.0, 0.0)
+        if self._faults is not None:
+            scales = self._faults.motor_scales(self._time_usec)
+            if scales is not None:
+                targets = (targets[0] * scales[0], targets[1] * scales[1], targets[2] * scales[2],
+                           targets[3] * scales[3])
         body, landed, loads, e = self._substeps(targets, duration_usec // period)
         w0, w1, w2, w3 = motor_speeds_after(self._w, targets, e)  # in [0, w_max] but for rounding:
         self._w = (0.0 if w0 < 0.0 else w_max if w0 > w_max else w0, 0.0 if w1 < 0.0 else w_max if w1 > w_max else w1,
@@ -320,5 +333,10 @@ class Plant:
             interval_s = self._dt_s
         self._last_sensor_usec = now
         st = self.state
-        return self._sensors.sample(now, interval_s, st.pos_ned_m, st.vel_ned_m_s, st.q_ned_frd, st.rate_frd_rad_s,
-                                    st.specific_force_frd_m_s2)
+        readings = self._sensors.sample(now, interval_s, st.pos_ned_m, st.vel_ned_m_s, st.q_ned_frd,
+                                        st.rate_frd_rad_s, st.specific_force_frd_m_s2)
+        if self._faults is not None and readings.gps is not None:
+            gps = self._faults.gps(readings.gps, now, self.config.home.lat_deg)
+            if gps is not readings.gps:
+                readings = dataclasses.replace(readings, gps=gps)
+        return readings
