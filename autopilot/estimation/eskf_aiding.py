@@ -33,7 +33,7 @@ INITIAL_SD = {"pos_ne": 0.5, "pos_d": 0.1, "vel": 0.3, "tilt": 0.1, "yaw": 0.1, 
 """Initial standard deviations (m, m/s, rad, m/s^2, rad/s, m); tilt, biases as ECL's initial_tilt_err,
 switch_on_accel_bias, switch_on_gyro_bias."""
 TILT_ALIGNED_SD_RAD = math.radians(3.0)
-"""ECL control.cpp: tilt is aligned when its variance is below (3 deg)^2."""
+"""ECL control.cpp: tilt is aligned (latched) when its variance is below (3 deg)^2."""
 DELAY_HORIZON_US = 300_000
 BARO_FUSION_PERIOD_US = 50_000
 """Baro fused at 20 Hz (EKF2: at most 20 Hz), the latest sample."""
@@ -113,6 +113,8 @@ class Aiding:
         self.origin: GeoPoint | None = None
         self._buffer: deque[tuple[int, Vec3, Vec3]] = deque()
         self._f_cache: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.tilt_aligned = False
+        """Latched once the tilt standard deviation falls below TILT_ALIGNED_SD_RAD (ECL's tilt_align flag)."""
         self.gps_aiding = False
         """GPS (position or velocity) fused within EKF2_NOAID_TOUT."""
         self.gps_ever_used = False
@@ -169,6 +171,9 @@ class Aiding:
             self.hold_pos = n.pos
         if not self.gps_aiding and t >= self._next_fake_usec:
             self._fuse_fake_pos(n, t)
+        if not self.tilt_aligned:
+            p = self.p
+            self.tilt_aligned = bool(max(p[ATT, ATT], p[ATT + 1, ATT + 1]) < TILT_ALIGNED_SD_RAD ** 2)
         self._schedule()
 
     def _predict(self, n: NominalState, t: int) -> None:

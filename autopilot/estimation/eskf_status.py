@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 from autopilot.estimation.base import EstimatorStatus
-from autopilot.estimation.eskf_aiding import TILT_ALIGNED_SD_RAD, Aiding
+from autopilot.estimation.eskf_aiding import Aiding
 from autopilot.estimation.eskf_math import ATT, POS, VEL
 from autopilot.model.frames import Vec3
 
@@ -49,19 +49,12 @@ def variances_of(aiding: Aiding) -> Variances:
                      (d[ATT], d[ATT + 1], d[ATT + 2]))
 
 
-def tilt_aligned(aiding: Aiding) -> bool:
-    if aiding.nominal is None:
-        return False
-    p = aiding.p
-    return bool(max(p[ATT, ATT], p[ATT + 1, ATT + 1]) < TILT_ALIGNED_SD_RAD ** 2)
-
-
 def status_of(aiding: Aiding, now_usec: int) -> EstimatorStatus:
     """The status at ``now_usec`` (see the module docstring)."""
     if aiding.nominal is None:
         return EstimatorStatus(False, False, False, False, False, math.inf, math.inf, math.inf)
     p = aiding.p
-    attitude = tilt_aligned(aiding)
+    attitude = aiding.tilt_aligned
     aided = aiding.gps_aiding and attitude
     flags = ESTIMATOR_POS_VERT_ABS | ESTIMATOR_VELOCITY_VERT
     if attitude:
