@@ -13,6 +13,9 @@ Endpoints and numbering (ARCHITECTURE.md, processes and links), instance N (defa
 MAVLink 2 message signing is off unless a key is given (``--signing-key``, ``--signing-key-file``, or
 SETUP_SIGNING on a secure link); what it does is described in :mod:`autopilot.shell.signing`.
 
+``python -m autopilot replay LOG`` re-runs the estimator on a simulator frame log instead
+(:mod:`autopilot.shell.replay`).
+
 Exit codes: 0 after SIGINT/SIGTERM, 2 for bad input (an option, a file, a port in use) with one
 error line naming the option and the value.
 """
@@ -178,6 +181,10 @@ def resolve_outs(instance: int, extra: Sequence[tuple[str, int]], defaults: bool
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["replay"]:
+        from autopilot.shell.replay import main as replay_main
+        return replay_main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level), stream=sys.stderr,
                         format="%(asctime)s %(name)s %(levelname)s: %(message)s")
