@@ -10,7 +10,9 @@ integrated exactly; the rigid body is integrated with RK4 unless it rests on the
 contact (the home ground plane, down = 0): a resting vehicle is level, keeps its yaw, does not move
 (differential motor torques while resting are taken by the ground) and reads ``landed``; it lifts off
 in the first physics step that starts with the net vertical force pointing up (thrust above weight);
-a flying vehicle that reaches down >= 0 is put back onto the plane at rest (no sinking, no bounce).
+a flying vehicle that reaches down >= 0 is put back onto the plane at rest (no sinking, no bounce); in the frame of
+that touchdown the specific force (what the accelerometer reads) carries the stopping impulse as the mean
+deceleration over the step, as an integrating IMU sees it.
 
 Randomness: two child generators are drawn from the Generator passed in at construction, one for
 the wind and one for the sensors, so switching turbulence on does not change the sensor noise
@@ -199,6 +201,8 @@ class Plant:
         self._sensors.reset()
         self._last_sensor_usec: int | None = None
         self._last_step_s: float | None = None
+        self._touchdown_vel: Vec3 | None = None
+        """The velocity with which the vehicle touched down in the last step (None: it did not)."""
         self._state: PlantState | None = None
 
     # ---- stepping ----------------------------------------------------------------------------------
@@ -267,6 +271,7 @@ class Plant:
         loads = loads_at(coefs, e)
         t0_usec = self._time_usec
         period = self._period_usec
+        touchdown: Vec3 | None = None
         for k in range(n):
             if not constant_wind:
                 wind = wind_model.update((t0_usec + k * period) * 1e-6, dt, -body[2], (body[3], body[4], body[5]))
@@ -281,9 +286,11 @@ class Plant:
             else:
                 body = rk4_step(body, loads, loads_half, loads_end, wind, dt)
             if not landed and body[2] >= 0.0:
+                touchdown = (body[3], body[4], body[5])
                 body = settle_on_ground(body)
                 landed = True
             loads = loads_end
+        self._touchdown_vel = touchdown
         return body, landed, loads, e
 
     # ---- outputs -----------------------------------------------------------------------------------
@@ -297,7 +304,15 @@ class Plant:
         wind = self._mean_wind if self._constant_wind else self._wind.wind_ned_m_s
         if self._landed:
             accel: Vec3 = (0.0, 0.0, 0.0)
-            specific_force = rotate_ned_to_frd(q, (0.0, 0.0, -self.dynamics.params.gravity_m_s2))
+            g = self.dynamics.params.gravity_m_s2
+            tv = self._touchdown_vel
+            if tv is not None and self._last_step_s:
+                # touchdown in the last step: the ground stopped the vehicle; an accelerometer integrates that
+                # impulse over its sample, so it reads the mean deceleration over the step (-v / step)
+                k = -1.0 / self._last_step_s
+                specific_force = rotate_ned_to_frd(q, (k * tv[0], k * tv[1], k * tv[2] - g))
+            else:
+                specific_force = rotate_ned_to_frd(q, (0.0, 0.0, -g))
         else:
             if self._loads is None:
                 self._loads = self.dynamics.rotor_loads(self._w, self._targets)
