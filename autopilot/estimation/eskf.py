@@ -7,8 +7,8 @@ reset (:mod:`.eskf_math`). PX4 EKF2's structure and parameters (:mod:`.eskf_para
 
 - **Alignment** (:class:`.eskf_aiding.Aligner`): the first ``ALIGN_TIME_S`` of samples are averaged; tilt from
   the accelerometer, heading from the tilt-compensated magnetometer and ``EKF2_MAG_DECL``; position and velocity
-  zero at the origin; the baro offset so that the height is the origin's. Tilt counts as aligned when its
-  standard deviation is below 3 deg (ECL ``control.cpp``).
+  zero horizontally at the origin; the height from the barometer around the origin's altitude (offset zero).
+  Tilt counts as aligned when its standard deviation is below 3 deg (ECL ``control.cpp``), latched.
 - **GPS** (:mod:`.eskf_aiding`): used after the quality checks (:mod:`.gps_checks`) have held for
   ``EKF2_REQ_GPS_H``; position (N, E, D) and velocity fused with the delay ``EKF2_GPS_DELAY``: the innovation is
   formed against the state buffered at the measurement time (a buffer of the nominal state at the prediction
@@ -38,6 +38,10 @@ from autopilot.model.frames import GeoPoint
 from autopilot.model.types import VehicleState
 
 _ZERO3 = (0.0, 0.0, 0.0)
+ARM_RATIO_POS = 0.5
+ARM_RATIO_VEL = 0.5
+ARM_RATIO_HGT = 1.0
+"""PX4 commander's arming limits on the test ratios (COM_ARM_EKF_POS, _VEL, _HGT)."""
 
 
 class Eskf:
@@ -106,6 +110,23 @@ class Eskf:
         if self._status is None:
             self._status = status_of(self._aiding, self._last_usec or 0)
         return self._status
+
+    def preflight_failure(self) -> str | None:
+        """Why arming must wait (PX4 estimatorCheck / ArduPilot's prearm texts), or None: the filter not aligned,
+        a GPS check failing or not yet held, GPS not fused, or test ratios above PX4's arming limits (position and
+        velocity 0.5, height 1.0)."""
+        aiding = self._aiding
+        if aiding.nominal is None or not aiding.tilt_aligned:
+            return "EKF attitude not aligned"
+        if aiding.gps_checks.failure is not None:
+            return aiding.gps_checks.failure
+        if not aiding.gps_aiding:
+            return "EKF not using GPS"
+        for name, ratio, limit in (("position", aiding.ratio_pos, ARM_RATIO_POS), ("velocity", aiding.ratio_vel,
+                                   ARM_RATIO_VEL), ("height", aiding.ratio_hgt, ARM_RATIO_HGT)):
+            if ratio > limit:
+                return f"EKF {name} test ratio {ratio:.2f} (needs < {limit:.2f})"
+        return None
 
     def variances(self) -> Variances:
         """Diagonal of the error covariance by block (NaN before alignment)."""

@@ -42,7 +42,8 @@ FAKE_POS_PERIOD_US = 200_000
 FAKE_POS_NOISE_ON_GROUND_M = 0.5
 """EKF2 fuses its fake position with 0.5 m before aiding starts, EKF2_NOAID_NOISE once in flight."""
 POS_RESET_AFTER_REJECT_S = 7.0
-"""ECL reset_timeout_max: a GPS position rejected this long (while velocity is fused) resets the position."""
+"""ECL reset_timeout_max: a GPS position rejected this long (while velocity is fused) resets the position; a
+velocity rejected this long resets velocity and position."""
 GPS_VERTICAL_NOISE_SCALE = 1.5
 """GPS height noise = 1.5 x the horizontal lower limit (ECL: vertical GPS accuracy is about 1.5x worse)."""
 
@@ -86,7 +87,8 @@ class Aligner:
             m = (self._mag[0] / self._n_mag, self._mag[1] / self._n_mag, self._mag[2] / self._n_mag)
             yaw = heading_from_mag(roll, pitch, m, self.config.mag_declination_rad)
         q = quat_from_euler(roll, pitch, yaw)
-        return NominalState((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), q, self._baro / self._n_baro - origin.alt_m)
+        # height from the barometer around the origin's altitude, its offset zero until GPS height says otherwise
+        return NominalState((0.0, 0.0, origin.alt_m - self._baro / self._n_baro), (0.0, 0.0, 0.0), q, 0.0)
 
     @staticmethod
     def initial_covariance() -> np.ndarray:
@@ -121,6 +123,7 @@ class Aiding:
         self.last_aid_usec = 0
         self.last_pos_fused_usec = 0
         self.pos_reject_since_usec: int | None = None
+        self.vel_reject_since_usec: int | None = None
         self.hold_pos: Vec3 = (0.0, 0.0, 0.0)
         self.ratio_pos = self.ratio_vel = self.ratio_hgt = self.ratio_mag = 0.0
         self.gps_glitch = False
@@ -272,6 +275,15 @@ class Aiding:
         if self.ratio_vel <= 1.0:
             rows += vel_rows
             self.last_aid_usec = t
+            self.vel_reject_since_usec = None
+        elif self.vel_reject_since_usec is None:
+            self.vel_reject_since_usec = t
+        elif (t - self.vel_reject_since_usec) * 1e-6 > POS_RESET_AFTER_REJECT_S:
+            # the inertial solution has diverged (ECL: both reset to GPS after reset_timeout_max)
+            self._reset_to_gps(n, meas_pos, g.vel_ned_m_s, past_pos, past_vel, g)
+            self.vel_reject_since_usec = self.pos_reject_since_usec = None
+            self.last_aid_usec = self.last_pos_fused_usec = t
+            return
         self.gps_glitch = self.ratio_pos > 1.0
         if not self.gps_glitch:
             rows += pos_rows
