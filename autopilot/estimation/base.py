@@ -3,7 +3,8 @@
 The flight core calls ``estimator.update(sensor_frame, origin)`` once per new frame and flies on the returned
 :class:`~autopilot.model.types.VehicleState` (NED around ``origin``, SI units); it reads ``estimator.status``
 for arming checks and health reporting. Which estimator runs is chosen by the parameter ``EST_SOURCE``
-(:class:`EstimatorSource`: 0 = truth, 1 = the EKF, added by the estimation issue), decoded once.
+(:class:`EstimatorSource`: 0 = truth, 1 = the EKF of :mod:`autopilot.estimation.eskf`, the default), decoded
+once.
 
 :class:`TruthEstimator` is the state of the simulator's ground truth (``SensorFrame.truth``) as the wire
 carries it, the paper's truth-based experiments: position (degE7 and mm on the wire, about 1 cm) -> NED metres
@@ -27,7 +28,9 @@ from autopilot.model.params import ParamSpec, ParamStore
 from autopilot.model.types import VehicleState
 
 PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("EST_SOURCE", 0.0, 0.0, 1.0, "", "State estimate the vehicle flies on: 0 ground truth, 1 EKF"),
+    ParamSpec("EST_SOURCE", 1.0, 0.0, 1.0, "",
+              "State estimate the vehicle flies on: 0 the simulator's ground truth (the paper's experiments), "
+              "1 the error-state EKF on the simulated sensors"),
 )
 
 
@@ -68,6 +71,10 @@ class Estimator(Protocol):
     @property
     def status(self) -> EstimatorStatus: ...
 
+    def preflight_failure(self) -> str | None:
+        """Why the estimate is not good enough to arm on (a STATUSTEXT-ready sentence), or None."""
+        ...
+
 
 # ESTIMATOR_STATUS_FLAGS (common.xml): ATTITUDE 1, VELOCITY_HORIZ 2, VELOCITY_VERT 4, POS_HORIZ_REL 8,
 # POS_HORIZ_ABS 16, POS_VERT_ABS 32
@@ -85,6 +92,10 @@ class TruthEstimator:
     def status(self) -> EstimatorStatus:
         """Always valid in every part (the truth is); ``gps_fused`` False (no GPS is fused)."""
         return _TRUTH_STATUS
+
+    def preflight_failure(self) -> str | None:
+        """Never: the truth is always good enough."""
+        return None
 
     def update(self, sensors: SensorFrame, origin: GeoPoint) -> VehicleState:
         s = sensors.truth
@@ -106,11 +117,13 @@ def estimator_source(params: ParamStore) -> EstimatorSource:
     return EstimatorSource(int(round(params.get("EST_SOURCE"))))
 
 
-def make_estimator(source: EstimatorSource) -> Estimator:
-    """The estimator for ``source``; raises :class:`EstimatorError` for one not built yet."""
+def make_estimator(source: EstimatorSource, params: ParamStore | None = None) -> Estimator:
+    """The estimator for ``source`` (the EKF configured from ``params``' EKF2_* values, defaults without)."""
     if source is EstimatorSource.TRUTH:
         return TruthEstimator()
-    raise EstimatorError(f"EST_SOURCE = {int(source)} ({source.name}) is not implemented yet")
+    from autopilot.estimation.eskf import Eskf  # here: eskf imports this module
+    from autopilot.estimation.eskf_params import EskfConfig
+    return Eskf(EskfConfig.from_params(params) if params is not None else None)
 
 
 def origin_of(sensors: SensorFrame) -> GeoPoint:

@@ -65,6 +65,8 @@ from autopilot.estimation.base import (
     make_estimator,
     origin_of,
 )
+from autopilot.estimation.eskf import Eskf
+from autopilot.estimation.eskf_params import EskfConfig
 from autopilot.flight.battery import BatteryModel
 from autopilot.flight.commands import (
     Arm,
@@ -284,6 +286,7 @@ class AutopilotCore:
         self._motor_commands: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._setpoint: TrajectoryPoint | None = None
         self._offboard_target: OffboardTarget | None = None
+        self._pos_valid = False
         self._planned_target_id: int | None = None
         self._chain.reset()
         self._guidance.clear()
@@ -305,10 +308,12 @@ class AutopilotCore:
         source = estimator_source(p)
         if source is not self._estimator_source:
             try:
-                self._estimator = make_estimator(source)
+                self._estimator = make_estimator(source, p)
                 self._estimator_source = source
             except EstimatorError as exc:
                 self._text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
+        elif isinstance(self._estimator, Eskf):
+            self._estimator.configure(EskfConfig.from_params(p))
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
@@ -351,8 +356,7 @@ class AutopilotCore:
         sensors = sensor_frame_from_sim(frame, reset)
         if self._pre.origin is None:
             self._pre.origin = origin_of(sensors)
-        state = self._estimator.update(sensors, self._pre.origin)
-        self._state = state
+        self._state = state = self._estimator.update(sensors, self._pre.origin)
         self._frame_truth = sensors.truth
         if self.params.version != self._params_version:
             self._sync_params()
@@ -363,6 +367,7 @@ class AutopilotCore:
             self._text(MavSeverity.INFO, "Home position set")
 
         self._update_landed(t, state)
+        self._watch_position()
         if self._armed:
             if not self._flying:
                 self._auto_disarm(t)
@@ -401,6 +406,7 @@ class AutopilotCore:
     def _reset(self, why: str) -> None:
         """Simulator reset: flight state re-initialised (disarmed, READY); mission and parameters kept."""
         self._init_flight_state()
+        self._estimator.reset()
         self._sequencer.set_items(self._sequencer.items)
         self._set_mode(FlightMode.READY)
         self._text(MavSeverity.WARNING, f"{why}: flight state re-initialised (disarmed)")
@@ -411,7 +417,12 @@ class AutopilotCore:
 
     @property
     def _frame_geo(self) -> tuple[float, float, float]:
-        """(lat_deg, lon_deg, alt_m AMSL) of the last frame; zeros before the first."""
+        """(lat_deg, lon_deg, alt_m AMSL) of the last frame's estimate (the truth's geodetic position exactly with
+        EST_SOURCE = 0); zeros before the first."""
+        if self._estimator_source is EstimatorSource.EKF:
+            if self._state is None or self._pre.origin is None:
+                return (0.0, 0.0, 0.0)
+            return geodetic_from_ned(self._pre.origin, self._state.pos_ned_m)
         truth = self._frame_truth
         return (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
 
@@ -428,8 +439,11 @@ class AutopilotCore:
         return self._land.landed is _ON_GROUND
 
     def _arming_check(self) -> CommandReason:
-        """Why arming would be refused now (NONE: it would pass)."""
-        return self._pre.arming_check(self._state is not None, self._on_ground())
+        """Why arming would be refused now (NONE: it would pass); the estimator's own checks last."""
+        reason = self._pre.arming_check(self._state is not None, self._on_ground())
+        if reason is CommandReason.NONE and self._estimator.preflight_failure() is not None:
+            return CommandReason.ESTIMATOR_NOT_READY
+        return reason
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
@@ -579,6 +593,8 @@ class AutopilotCore:
         reason = self._arming_check()
         if reason is CommandReason.NOT_LANDED:
             return CommandResult.denied(reason, "arming denied: not landed")
+        if reason is CommandReason.ESTIMATOR_NOT_READY:
+            return CommandResult.denied(reason, f"Arming denied: {self._estimator.preflight_failure()}")
         if reason is not CommandReason.NONE:
             return CommandResult.rejected(reason, f"arming refused: {reason.value}")
         self._armed = True
@@ -897,6 +913,21 @@ class AutopilotCore:
         self._text(MavSeverity.WARNING, "GCS link lost")
         self._failsafe(action)
 
+    def _watch_position(self) -> None:
+        """Position loss (PX4: no aiding for EKF2_NOAID_TOUT makes the local position invalid; the commander then
+        descends): Land while flying, once per loss; regaining it is said too. The EKF only (the truth is valid)."""
+        if self._estimator_source is not EstimatorSource.EKF:
+            return
+        valid = self._estimator.status.pos_horiz_valid
+        if valid == self._pos_valid:
+            return
+        self._pos_valid = valid
+        if not valid and self._armed and self._flying:
+            self._text(MavSeverity.CRITICAL, "Position estimate lost (no GPS aiding): landing")
+            self._failsafe(Land)
+        elif valid and self._armed:
+            self._text(MavSeverity.INFO, "Position estimate regained")
+
     def _failsafe(self, action: type[Hold | Land | ReturnToLaunch]) -> None:
         if not (self._armed and self._flying):
             if self._mode is FlightMode.OFFBOARD:
@@ -971,6 +1002,8 @@ class AutopilotCore:
         yaw = euler_from_quat(q)[2]
         why = CommandReason.ALREADY_ARMED if self._armed else self._arming_check()
         ok, reason = why is CommandReason.NONE, "" if why is CommandReason.NONE else why.value
+        if why is CommandReason.ESTIMATOR_NOT_READY:
+            reason = self._estimator.preflight_failure() or reason
         bat = self._battery.estimate
         seq = self._sequencer
         sp = self._setpoint

@@ -248,6 +248,7 @@ class CommandReason(Enum):
     NOT_LANDED = "not landed"
     NO_GPS = "no 3D GPS fix"
     NO_HOME = "no home position"
+    ESTIMATOR_NOT_READY = "estimator not ready"
     NOT_ARMED = "not armed"
     ARMED = "armed"
     IN_AIR = "in the air"

@@ -81,7 +81,7 @@ class Flight:
         return next(t for t, e in self.events if pred(e))
 
     def arm_when_ready(self) -> None:
-        self.run_until(lambda s: s.arming_ok, 3.0)
+        self.run_until(lambda s: s.arming_ok, 15.0)  # the EKF: GPS checks held EKF2_REQ_GPS_H (10 s) first
         assert self.core.arm().accepted
 
 
@@ -111,16 +111,17 @@ def test_takeoff_to_default_altitude_and_hold(airframe: Airframe) -> None:
     assert max(math.hypot(s.pos_ned_m[0], s.pos_ned_m[1]) for s in hold) < 0.03
     assert f.modes() == [FlightMode.TAKEOFF, FlightMode.HOLD]
     assert f.core.status().armed
-    # the state estimate (estimate.state_from_frame) is the plant's truth to the wire's quantisation
+    # the state estimate (the EKF on exact sensors) is close to the plant's truth
     f.core.takeoff(4.0)
     f.run(0.7)  # climbing: moving and tilting a little
     truth = f.plant.state
     f.step()  # the frame of this truth
     est = f.core.state
     assert est is not None
-    assert math.dist(est.pos_ned_m, truth.pos_ned_m) < 0.015  # 1e-7 deg, 1 mm
-    assert math.dist(est.vel_ned_m_s, truth.vel_ned_m_s) < 0.01  # 1 cm/s
-    assert max(abs(a - b) for a, b in zip(est.q_ned_frd, truth.q_ned_frd, strict=True)) < 1e-6  # float32
+    assert math.dist(est.pos_ned_m, truth.pos_ned_m) < 0.05
+    assert math.dist(est.vel_ned_m_s, truth.vel_ned_m_s) < 0.05
+    # EKF2_MAG_DECL (4.09 deg) vs the field's exact 4.0856 deg: 8e-5 rad of yaw
+    assert max(abs(a - b) for a, b in zip(est.q_ned_frd, truth.q_ned_frd, strict=True)) < 1e-3
 
 
 def test_four_waypoint_mission_reaches_every_item_and_lands_with_auto_disarm(airframe: Airframe) -> None:
@@ -204,7 +205,7 @@ def test_land_here_and_auto_disarm(airframe: Airframe) -> None:
     f.run_until(lambda s: not s.armed, 2.5)
     after = f.core.status().pos_ned_m
     assert math.hypot(after[0] - before[0], after[1] - before[1]) < 0.05
-    assert after[2] == pytest.approx(0.0, abs=1e-6)
+    assert after[2] == pytest.approx(0.0, abs=1e-3)  # the EKF's height on the ground
 
 
 def test_arming_rules(airframe: Airframe) -> None:
@@ -352,6 +353,9 @@ def test_wind_estimate_fed_to_the_controller_cancels_a_steady_wind(airframe: Air
         f.plant = Plant(airframe, PlantConfig(noise=True, wind=WindConfig(mean_ned_m_s=(3.0, 0.0, 0.0))),
                         np.random.default_rng(3))
         f.params.set("WE_TYPE", we_type)
+        # on the truth: in a hover the EKF's horizontal accelerometer bias is unobservable and takes up part of a
+        # steady wind force, which this test of the observer is not about
+        f.params.set("EST_SOURCE", 0)
         f.arm_when_ready()
         f.core.takeoff(2.0)
         f.run_until(lambda s: s.mode is FlightMode.HOLD, 15.0)

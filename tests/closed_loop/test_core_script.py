@@ -28,7 +28,7 @@ SCRIPT = """
 [[command]]
 at_s = 0.2
 action = "arm"
-retry_s = 2.0
+retry_s = 15.0
 
 [[command]]
 at_s = 1.0
@@ -58,7 +58,7 @@ def fly(airframe: Airframe, mission: Path, script: Path, seed: int) -> tuple[str
     wind = WindConfig(mean_ned_m_s=(1.0, 0.5, 0.0), turbulence="dryden", turbulence_intensity_m_s=0.5)
     plant = Plant(airframe, PlantConfig(noise=True, wind=wind), np.random.default_rng(seed))
     digest = hashlib.sha256()
-    while plant.time_usec < 30_000_000:
+    while plant.time_usec < 45_000_000:  # arming waits for the EKF (about 10.4 s)
         frame = build_frame(plant.state, plant.sensors(), DEFAULT_HOME, False)
         hook(frame)  # the scripted start: right before the step, as the autopilot's loop does
         reply = core.step(frame)

@@ -172,12 +172,12 @@ def test_bad_duration_is_refused(airframe: Airframe) -> None:
 
 SCRIPT = """
 [[command]]
-at_s = 0.5
+at_s = 11.0
 action = "arm"
 retry_s = 2.0
 
 [[command]]
-at_s = 1.0
+at_s = 11.5
 action = "takeoff"
 alt_m = 2.0
 """
@@ -186,13 +186,13 @@ alt_m = 2.0
 def test_run_in_process_flies_a_scripted_takeoff_deterministically(airframe: Airframe, tmp_path: Path) -> None:
     script = tmp_path / "takeoff.toml"
     script.write_text(SCRIPT, encoding="utf-8")
-    # GIVEN a script that arms at 0.5 s and takes off to 2 m at 1 s
-    a = run_in_process(airframe, PlantConfig(), 21, "fl", 6.0, script_file=script, log_path=tmp_path / "a.csv")
-    # THEN the vehicle is armed from about 0.5 s and climbs to about 2 m
+    # GIVEN a script that arms at 11 s (the EKF's GPS checks have held 10 s) and takes off to 2 m at 11.5 s
+    a = run_in_process(airframe, PlantConfig(), 21, "fl", 16.5, script_file=script, log_path=tmp_path / "a.csv")
+    # THEN the vehicle is armed from about 11 s and climbs to about 2 m
     assert not a.armed[0] and a.armed[-1]
-    assert 0.5 <= a.time_s[np.argmax(a.armed)] <= 0.6
+    assert 11.0 <= a.time_s[np.argmax(a.armed)] <= 11.1
     assert -a.final_state.pos_ned_m[2] == pytest.approx(2.0, abs=0.2)
     assert a.has_setpoint[-1] and not a.has_setpoint[0]
     # and the same seed flies the same log, bit for bit
-    run_in_process(airframe, PlantConfig(), 21, "fl", 6.0, script_file=script, log_path=tmp_path / "b.csv")
+    run_in_process(airframe, PlantConfig(), 21, "fl", 16.5, script_file=script, log_path=tmp_path / "b.csv")
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()

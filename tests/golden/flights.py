@@ -7,6 +7,9 @@
 3. ``paper_adaptive_helix``: the paper's helix flown by the adaptive controller with the paper's erroneous
    parameters (sec. VI, experiment (c)), shortened.
 
+Flights 1 and 2 fly on the EKF (EST_SOURCE = 1, the default): their scripts retry arming until its GPS checks have
+held (about 10.4 s) and start the rest at 12 s.
+
 ``python -m tests.golden.flights [--write]`` prints (or writes to ``digests.json``) each flight's digest.
 """
 
@@ -36,14 +39,14 @@ MISSION_SCRIPT = """
 [[command]]
 at_s = 0.2
 action = "arm"
-retry_s = 2.0
+retry_s = 15.0
 
 [[command]]
-at_s = 1.0
+at_s = 12.0
 action = "mission_start"
 
 [[command]]
-at_s = 1.0
+at_s = 12.0
 action = "param"
 name = "MPC_XY_CRUISE"
 value = 3.0
@@ -53,25 +56,25 @@ RTL_SCRIPT = """
 [[command]]
 at_s = 0.2
 action = "arm"
-retry_s = 2.0
+retry_s = 15.0
 
 [[command]]
-at_s = 0.5
+at_s = 12.5
 action = "takeoff"
 alt_m = 4.0
 
 [[command]]
-at_s = 6.0
+at_s = 18.0
 action = "reposition"
 lat_deg = {lat:.9f}
 lon_deg = {lon:.9f}
 
 [[command]]
-at_s = 12.0
+at_s = 24.0
 action = "hold"
 
 [[command]]
-at_s = 15.0
+at_s = 27.0
 action = "rtl"
 """
 
@@ -94,7 +97,7 @@ def fly_mission_wind(airframe: Airframe, out: Path) -> Path:
     script.write_text(MISSION_SCRIPT, encoding="utf-8")
     wind = WindConfig(mean_ned_m_s=(1.5, -0.5, 0.0), turbulence="dryden", turbulence_intensity_m_s=0.6)
     log = out / "mission_wind.csv"
-    run_in_process(airframe, PlantConfig(noise=True, wind=wind), seed=7, controller="fl", duration_s=40.0,
+    run_in_process(airframe, PlantConfig(noise=True, wind=wind), seed=7, controller="fl", duration_s=52.0,
                    mission_file=mission, script_file=script, log_path=log)
     return log
 
@@ -105,7 +108,7 @@ def fly_takeoff_hold_rtl_land(airframe: Airframe, out: Path) -> Path:
     script.write_text(RTL_SCRIPT.format(lat=lat, lon=lon), encoding="utf-8")
     log = out / "takeoff_hold_rtl_land.csv"
     run_in_process(airframe, PlantConfig(noise=True, wind=WindConfig(mean_ned_m_s=(0.5, 0.5, 0.0))), seed=3,
-                   controller="adaptive", duration_s=35.0, script_file=script, log_path=log)
+                   controller="adaptive", duration_s=47.0, script_file=script, log_path=log)
     return log
 
 

@@ -7,13 +7,13 @@ import math
 import pytest
 
 from autopilot.estimation.base import (
-    EstimatorError,
     EstimatorSource,
     TruthEstimator,
     estimator_source,
     make_estimator,
     origin_of,
 )
+from autopilot.estimation.eskf import Eskf
 from autopilot.flight.param_table import make_param_store
 from autopilot.hil.records import FIELDS_ACCEL, FIELDS_BARO, FIELDS_MAG, HilGps, HilSensor, HilStateQuaternion, SimFrame
 from autopilot.hil.sensor_adapter import sensor_frame_from_sim
@@ -61,10 +61,9 @@ def test_truth_estimator_is_the_truth_around_the_origin() -> None:
     assert origin_of(sf) == GeoPoint(sf.truth.lat_deg, sf.truth.lon_deg, sf.truth.alt_amsl_m)
 
 
-def test_est_source_is_decoded_once_and_an_unbuilt_one_is_named() -> None:
+def test_est_source_is_decoded_once_and_defaults_to_the_ekf() -> None:
     params = make_param_store()
-    assert estimator_source(params) is EstimatorSource.TRUTH
-    assert isinstance(make_estimator(EstimatorSource.TRUTH), TruthEstimator)
-    params.set("EST_SOURCE", 1.0)
-    with pytest.raises(EstimatorError, match="EST_SOURCE = 1"):
-        make_estimator(estimator_source(params))
+    assert estimator_source(params) is EstimatorSource.EKF
+    assert isinstance(make_estimator(estimator_source(params), params), Eskf)
+    params.set("EST_SOURCE", 0.0)
+    assert isinstance(make_estimator(estimator_source(params)), TruthEstimator)
