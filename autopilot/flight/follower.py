@@ -5,7 +5,9 @@ no modes, no mission, no arming logic (always armed). Per frame it runs the same
 (:mod:`autopilot.flight.core`) runs, in the same order:
 
   1. the state estimate from the frame (the sensor adapter, then
-     :class:`autopilot.estimation.base.TruthEstimator`, NED around ``origin``);
+     :class:`autopilot.estimation.base.TruthEstimator`, NED around ``origin``; or ``estimator``, e.g. the EKF,
+     flown on from ``estimate_from_s`` of simulated time: before that it runs alongside while the vehicle flies on
+     the truth, as a real filter converges on the ground before take-off);
   2. ``extra_estimators`` (wind estimators run alongside, passively, to compare estimators on one flight);
   3. the setpoint: ``trajectory.sample(t - start)`` (``start`` = the first frame's time unless given);
   4. the control chain (:class:`autopilot.flight.control_chain.ControlChain`, the one the flight core runs):
@@ -28,7 +30,7 @@ from dataclasses import dataclass
 
 from autopilot.control import Controller, WindEstimate, WindEstimator, make_controller, make_wind_estimator
 from autopilot.control.mixer import Mixer
-from autopilot.estimation.base import TruthEstimator
+from autopilot.estimation.base import Estimator, TruthEstimator
 from autopilot.flight.control_chain import ControlChain
 from autopilot.guidance.trajectory import Trajectory
 from autopilot.hil.records import (
@@ -96,6 +98,8 @@ class TrajectoryFollower:
         extra_estimators: Sequence[str | WindEstimator] = (),
         start_time_s: float | None = None,
         control_period_s: float = 0.002,
+        estimator: Estimator | None = None,
+        estimate_from_s: float = 0.0,
     ) -> None:
         if not control_period_s > 0.0:
             raise FollowerError(f"control_period_s must be > 0, got {control_period_s!r}")
@@ -111,7 +115,9 @@ class TrajectoryFollower:
         self.trajectory = trajectory
         self.origin = origin
         self.chain = ControlChain(airframe, params, ctrl, wind, compensate)
-        self._estimator = TruthEstimator()
+        self._truth = TruthEstimator()
+        self._estimator: Estimator = estimator if estimator is not None else self._truth
+        self._estimate_from_s = estimate_from_s
         self._start_time_s = start_time_s
         self._control_period_s = control_period_s
         self._prev_time_usec: int | None = None
@@ -138,6 +144,7 @@ class TrajectoryFollower:
     def reset(self) -> None:
         """Back to the state before the first frame (controller and estimator reset too)."""
         self.chain.reset()
+        self._estimator.reset()
         for e in self.extra_estimators:
             e.reset()
         self._prev_time_usec = None
@@ -156,7 +163,10 @@ class TrajectoryFollower:
             prev = None
         dt_s = self._control_period_s if prev is None or t_usec == prev else (t_usec - prev) * 1e-6
         self._prev_time_usec = t_usec
-        state = self._estimator.update(sensor_frame_from_sim(frame, reset), self.origin)
+        sensors = sensor_frame_from_sim(frame, reset)
+        state = self._estimator.update(sensors, self.origin)
+        if self._estimator is not self._truth and state.time_s < self._estimate_from_s:
+            state = self._truth.update(sensors, self.origin)  # the estimator converges; fly on truth meanwhile
         if self._start_time_s is None:
             self._start_time_s = state.time_s
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autopilot.estimation.base import EstimatorSource, make_estimator
 from autopilot.flight.follower import FollowerStep, TrajectoryFollower
 from autopilot.flight.param_table import make_param_store
 from autopilot.guidance.trajectory import Trajectory
@@ -41,6 +42,10 @@ class FlightSpec:
     extra_estimators: Sequence[str] = ()
     noise: bool = False
     seed: int = 0
+    estimator_source: int = 0
+    """EST_SOURCE of the flight: 0 the truth, 1 the EKF (flown on from ``start_time_s``: before it the vehicle
+    hovers on the truth while the filter converges, and the trajectory starts then)."""
+    start_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -101,9 +106,11 @@ def fly(airframe: Airframe, spec: FlightSpec) -> Flight:
     if spec.params:
         params.update(dict(spec.params))
     config = start_config(airframe, spec.trajectory, spec.wind, spec.noise)
+    estimator = make_estimator(EstimatorSource(spec.estimator_source), params)
     follower = TrajectoryFollower(airframe, params, spec.controller, spec.trajectory, origin=config.home,
                                   wind_estimator=spec.wind_estimator, compensate=spec.compensate,
-                                  extra_estimators=spec.extra_estimators, start_time_s=0.0)
+                                  extra_estimators=spec.extra_estimators, start_time_s=spec.start_time_s,
+                                  estimator=estimator, estimate_from_s=spec.start_time_s)
     steps: list[FollowerStep] = []
 
     def record(_rec: FrameRecord) -> None:

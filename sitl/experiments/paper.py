@@ -20,6 +20,8 @@ Experiments (the pinned ``metrics.json`` block of each in brackets):
       [adaptive_wrong_params_helix], adaptation parameters (ADP_*) at their defaults unless ``adaptive_params``;
   (d) the Gazebo-like runs of VII with feedback linearization: the rest-to-rest cubic between two points
       [cubic_two_points] and the paper's generator through a set of points, stopping at each [waypoints];
+  (f) (b) and (c) again on the error-state EKF (EST_SOURCE = 1) with the default noisy sensors, after a hover on
+      the truth while the filter converges [helix_on_estimate];
   (e) a steady horizontal wind of 3 m/s (north) on the helix, feedback linearization without and with the
       wind estimator's force compensation; both estimators of :mod:`autopilot.control.wind_estimator` are flown
       (the paper's eqs. 23-30 and the drag-model observer); the pinned block [wind_estimator] holds the one
@@ -101,6 +103,10 @@ class PaperSetup:
     wind_ned_m_s: tuple[float, float, float] = (3.0, 0.0, 0.0)
     wind_duration_s: float = 20.0
     seed: int = 0
+    estimate_warmup_s: float = 12.0
+    """(f): the hover on the truth before the helix is flown on the EKF (GPS checks held 10 s, then fused)."""
+    estimate_seed: int = 1
+    """(f): the seed of the noisy sensors."""
 
     @classmethod
     def quick(cls) -> PaperSetup:
@@ -160,6 +166,10 @@ def flight_specs(setup: PaperSetup) -> list[FlightSpec]:
                    extra_estimators=ESTIMATORS[1:], seed=seed),
         *(FlightSpec(f"wind_with_{name}", whelix, "fl", setup.wind_duration_s, wind=wind, wind_estimator=name,
                      compensate=True, seed=seed) for name in ESTIMATORS),
+        *(FlightSpec(f"{name}_on_estimate", helix, ctrl, setup.estimate_warmup_s + setup.helix_duration_s, params,
+                     noise=True, seed=setup.estimate_seed, estimator_source=1, start_time_s=setup.estimate_warmup_s)
+          for name, ctrl, params in (("fl_wrong_params_helix", "fl", WRONG_PARAMS),
+                                     ("adaptive_wrong_params_helix", "adaptive", wrong_adaptive))),
     ]
 
 
@@ -311,10 +321,23 @@ def paper_metrics(results: PaperResults) -> dict[str, Any]:
             out[f"wind_estimator_{name}"] = {**blocks[name], "rel_err_uncompensated_flight": _round(
                 passive_wind_rel_err(f["wind_without"], name, setup.wind_ned_m_s))}
 
+    on_est = {name: helix_metrics(f[f"{name}_on_estimate"])
+              for name in ("fl_wrong_params_helix", "adaptive_wrong_params_helix") if f"{name}_on_estimate" in f}
+    if len(on_est) == 2:
+        out["helix_on_estimate"] = {"fl_wrong_params": on_est["fl_wrong_params_helix"],
+                                    "adaptive_wrong_params": on_est["adaptive_wrong_params_helix"]}
     out["targets"] = _targets(out, f)
     out["details"] = _details(f, results.airframe)
     out["setup"] = _setup_block(setup, results.airframe)
     out["notes"] = _notes(setup, best)
+    if "helix_on_estimate" in out:
+        e = out["helix_on_estimate"]
+        out["targets"]["f_on_estimate_adaptive_z_ss_err_le_10pct_of_fl"] = (
+            e["adaptive_wrong_params"]["z_ss_err_m"] <= 0.1 * e["fl_wrong_params"]["z_ss_err_m"])
+        out["notes"].append(
+            f"(f) helix_on_estimate: (b) and (c) flown on the EKF (EST_SOURCE = 1) with the default sensor noise, "
+            f"seed {setup.estimate_seed}, after a {setup.estimate_warmup_s:g} s hover on the truth while the filter "
+            "converges; metrics against the truth, z_ss_err over the last 5 s")
     return out
 
 
