@@ -79,7 +79,9 @@ def test_scripted_mission_flies_to_the_end_and_repeats_exactly(airframe: Airfram
     assert status.mission_state is MissionState.COMPLETE and status.mission_seq == 3
     assert not status.armed and status.mode is FlightMode.READY
     assert hook.script.finished and all(a.result.accepted for a in hook.log if a.final)
-    assert hook.log[0].command.action == "arm" and hook.log[-1].time_usec == 1_000_000
+    assert hook.log[0].command.action == "arm" and any(a.time_usec == 1_000_000 for a in hook.log)
+    armed_at = [a.time_usec for a in hook.log if a.command.action == "arm" and a.final]
+    assert len(armed_at) == 1 and 10_000_000 < armed_at[0] < 12_000_000  # retried until the EKF was ready
     second, _, _ = fly(airframe, mission, script, seed=11)
     assert second == first
     other, _, _ = fly(airframe, mission, script, seed=12)
