@@ -57,9 +57,11 @@ from typing import Any
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
 from autopilot.estimation.base import (
+    TRUTH_FLAGS,
     Estimator,
     EstimatorError,
     EstimatorSource,
+    EstimatorStatus,
     TruthEstimator,
     estimator_source,
     make_estimator,
@@ -67,6 +69,7 @@ from autopilot.estimation.base import (
 )
 from autopilot.estimation.eskf import Eskf
 from autopilot.estimation.eskf_params import EskfConfig
+from autopilot.estimation.reporting import odometry_covariances
 from autopilot.flight.battery import BatteryModel
 from autopilot.flight.commands import (
     Arm,
@@ -146,6 +149,9 @@ class ModeChanged:
 Event = MissionItemReached | StatusText | ModeChanged
 
 
+_TRUTH_VALID = EstimatorStatus(True, True, True, True, False, 0.0, 0.0, 0.0, flags=TRUTH_FLAGS)
+
+
 @dataclass(frozen=True, slots=True)
 class VehicleStatus:
     """A snapshot of the vehicle for telemetry, taken after the last step (SI units, NED around the origin).
@@ -192,6 +198,14 @@ class VehicleStatus:
     tracking_error_m: float
     controller: str
     offboard_stream_live: bool
+    estimator: EstimatorStatus = _TRUTH_VALID
+    """The estimator's health (ESTIMATOR_STATUS, EKF_STATUS_REPORT, SYS_STATUS bits)."""
+    ekf_in_use: bool = False
+    """EST_SOURCE = 1: the vehicle flies on the EKF (else on the truth)."""
+    ekf_initialised: bool = False
+    odometry_covariance: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """ODOMETRY's pose and velocity covariances (21 each) from the EKF; None on the truth."""
+    estimator_resets: int = 0
 
     @property
     def in_air(self) -> bool:
@@ -1040,7 +1054,17 @@ class AutopilotCore:
             tracking_error_m=err,
             controller=self._controller_name,
             offboard_stream_live=self._offboard_target is not None,
+            **self._estimator_report(),
         )
+
+    def _estimator_report(self) -> dict[str, Any]:
+        """The estimator's part of :class:`VehicleStatus`."""
+        est = self._estimator
+        if not isinstance(est, Eskf):
+            return {"estimator": est.status}
+        cov = odometry_covariances(est.aiding.p.tolist()) if est.aligned else None
+        return {"estimator": est.status, "ekf_in_use": True, "ekf_initialised": est.aligned,
+                "odometry_covariance": cov, "estimator_resets": est.aiding.resets}
 
 
 __all__ = [

@@ -31,9 +31,11 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.estimation.reporting import sys_status_sensors
 from autopilot.flight.modes import FlightMode, MissionState, px4_custom_mode
 from autopilot.hil.records import HilGps
 from autopilot.model.frames import euler_from_quat, ned_from_geodetic
+from autopilot.shell import telemetry_estimator as tel_est
 
 if TYPE_CHECKING:
     from autopilot.flight.core import VehicleStatus
@@ -76,6 +78,10 @@ _CONTROL_BITS = (_S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | _S.MAV_SYS_STAT
                  | _S.MAV_SYS_STATUS_SENSOR_YAW_POSITION | _S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
                  | _S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | _S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
 
+_EST_BITS = (_S.MAV_SYS_STATUS_SENSOR_GPS | _S.MAV_SYS_STATUS_AHRS | _S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+             | _S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL)
+"""The SYS_STATUS bits that follow the EKF when the vehicle flies on it."""
+
 # ---- streams ----------------------------------------------------------------------------------
 
 
@@ -102,6 +108,9 @@ STREAMS: tuple[StreamSpec, ...] = (
     StreamSpec(m2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, "SERVO_OUTPUT_RAW", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION", 2.0),
     StreamSpec(m2.MAVLINK_MSG_ID_SYSTEM_TIME, "SYSTEM_TIME", None),
+    StreamSpec(tel_est.MSG_ID_ESTIMATOR_STATUS, "ESTIMATOR_STATUS", 1.0),
+    StreamSpec(tel_est.MSG_ID_EKF_STATUS_REPORT, "EKF_STATUS_REPORT", 1.0),
+    StreamSpec(tel_est.MSG_ID_ODOMETRY, "ODOMETRY", 0.1),
 )
 STREAM_BY_ID: dict[int, StreamSpec] = {s.msg_id: s for s in STREAMS}
 
@@ -198,6 +207,22 @@ class StreamSchedule:
                 self._next[msg_id] = nxt if nxt > now else now + iv  # no bursts after a pause
         self.next_due_s = min(self._next.values(), default=math.inf)
         return out
+
+
+def _follow_estimator(st: VehicleStatus, present: int, enabled: int, health: int, sim_alive: bool) -> tuple[int, int,
+                                                                                                         int]:
+    """SYS_STATUS bits on the EKF (PX4's SYS_STATUS stream): GPS present, enabled and healthy only while it is
+    fused; AHRS and attitude stabilisation healthy while the attitude is valid, XY position control while the
+    horizontal position is."""
+    est_present, _, est_health = sys_status_sensors(st.estimator)
+    gps = _S.MAV_SYS_STATUS_SENSOR_GPS
+    if not est_present & gps:
+        present &= ~gps
+        enabled &= ~gps
+    health &= ~_EST_BITS
+    if sim_alive:
+        health |= est_health & _EST_BITS
+    return present, enabled, health
 
 
 # ---- the messages -----------------------------------------------------------------------------
@@ -316,6 +341,10 @@ class MessageFactory:
             m2.MAVLINK_MSG_ID_SYSTEM_TIME: self.system_time,
             m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _s: self.autopilot_version(),
             MSG_ID_PROTOCOL_VERSION: lambda _s: self.protocol_version(),
+            tel_est.MSG_ID_ESTIMATOR_STATUS: lambda s: None if s.status is None else tel_est.estimator_status(
+                self._mav, s.status),
+            tel_est.MSG_ID_EKF_STATUS_REPORT: lambda s: None if s.status is None else tel_est.ekf_status(s.status),
+            tel_est.MSG_ID_ODOMETRY: lambda s: None if s.status is None else tel_est.odometry(self._mav, s.status),
         }
 
     @property
@@ -362,8 +391,11 @@ class MessageFactory:
         if snap.sim_alive:
             health |= _IMU_BITS | _S.MAV_SYS_STATUS_SENSOR_BATTERY | _CONTROL_BITS
         voltage_mv, current_ca, remaining = 0, -1, -1
+        present = SENSORS_PRESENT
         if st is not None:
-            if st.gps_ok:
+            if st.ekf_in_use:
+                present, enabled, health = _follow_estimator(st, present, enabled, health, snap.sim_alive)
+            elif st.gps_ok:
                 health |= _S.MAV_SYS_STATUS_SENSOR_GPS
             if st.arming_ok and snap.sim_alive:
                 health |= _S.MAV_SYS_STATUS_PREARM_CHECK
@@ -373,7 +405,7 @@ class MessageFactory:
             current_ca = _int(st.battery_current_a * 100.0, -1, 32767, default=-1)
             remaining = _int(st.battery_remaining_pct, -1, 100, default=-1)
         return self._mav.sys_status_encode(
-            SENSORS_PRESENT, enabled, health, _int(snap.load_pct * 10.0, 0, 1000), voltage_mv, current_ca,
+            present, enabled, health, _int(snap.load_pct * 10.0, 0, 1000), voltage_mv, current_ca,
             remaining, _int(snap.drop_rate_comm_pct * 100.0, 0, 10000), _int(snap.errors_comm, 0, 65535), 0, 0, 0, 0)
 
     def battery_status(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
