@@ -48,7 +48,7 @@ action = "mission_start"
 [[command]]
 at_s = 1.0
 action = "arm"
-retry_s = 5.0
+retry_s = 15.0  # on the EKF (EST_SOURCE = 1) arming waits for its GPS checks, about 10.4 s
 """
 _STAMP = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) .*autopilot at ", re.M)
 _STOP = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) .*(?:stopped|max-time): t=([0-9.]+) s, (\d+) frames", re.M)

@@ -82,9 +82,15 @@ def test_telemetry_streams(gcs: GcsClient) -> None:
     gp = seen["GLOBAL_POSITION_INT"]
     assert abs(gp.lat * 1e-7 - 47.397742) < 1e-3 and abs(gp.lon * 1e-7 - 8.545594) < 1e-3  # type: ignore[attr-defined]
     st = seen["SYS_STATUS"]
-    for bit in (m2.MAV_SYS_STATUS_SENSOR_GPS, m2.MAV_SYS_STATUS_SENSOR_3D_GYRO, m2.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
-                m2.MAV_SYS_STATUS_SENSOR_3D_MAG):
+    for bit in (m2.MAV_SYS_STATUS_SENSOR_3D_GYRO, m2.MAV_SYS_STATUS_SENSOR_3D_ACCEL, m2.MAV_SYS_STATUS_SENSOR_3D_MAG):
         assert st.onboard_control_sensors_present & bit  # type: ignore[attr-defined]
+    # GPS is present (and healthy) once the EKF fuses it (PX4): after its checks have held 10 s of sim time
+    gps = m2.MAV_SYS_STATUS_SENSOR_GPS
+    fused = next((m for m in gcs.messages(30.0, ["SYS_STATUS"])
+                  if m.onboard_control_sensors_present & gps and m.onboard_control_sensors_health & gps), None)
+    assert fused is not None, "GPS never present and healthy in SYS_STATUS"
+    est = gcs.recv("ESTIMATOR_STATUS", 5.0)
+    assert est is not None and est.flags & m2.ESTIMATOR_POS_HORIZ_ABS and est.pos_horiz_accuracy > 0.0
     assert seen["EXTENDED_SYS_STATE"].landed_state == m2.MAV_LANDED_STATE_ON_GROUND  # type: ignore[attr-defined]
     assert seen["GPS_RAW_INT"].fix_type >= 3  # type: ignore[attr-defined]
     mc = seen["MISSION_CURRENT"]
