@@ -10,6 +10,7 @@ heartbeat. MAVProxy is not run with --non-interactive (which ignores stdin).
 from __future__ import annotations
 
 import contextlib
+import re
 import shutil
 import subprocess
 import sys
@@ -88,6 +89,13 @@ def test_mavproxy_params_wp_load_arm_auto_mission_lands_on_rtl(tmp_path: Path) -
             assert mpx.wait_for("MIS_TAKEOFF_ALT", 10.0), mpx.output()
             assert watch.recv("SYS_STATUS", 30.0, cond=lambda m: m.onboard_control_sensors_health
                               & m2.MAV_SYS_STATUS_PREARM_CHECK) is not None
+            # MAVProxy decodes the EKF's EKF_STATUS_REPORT (ardupilotmega 193): flags and the root test ratios
+            mpx.send("status EKF_STATUS_REPORT")
+            assert mpx.wait_for("pos_horiz_variance", 10.0), mpx.output()
+            found = re.search(r"EKF_STATUS_REPORT \{flags : (\d+),", mpx.output())
+            assert found is not None, mpx.output()
+            flags = int(found.group(1))
+            assert flags & 16 and not flags & 1024, found.group(0)  # POS_HORIZ_ABS, not UNINITIALIZED
             mpx.send("wp load mission.waypoints")
             assert mpx.wait_for("Sent all 6 waypoints", 20.0), mpx.output()
             assert mpx.wait_for("ACCEPTED", 10.0), mpx.output()
