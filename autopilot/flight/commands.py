@@ -164,8 +164,19 @@ class SetParam:
     source: CommandSource = _GCS
 
 
+@dataclass(frozen=True, slots=True)
+class InjectFailure:
+    """MAV_CMD_INJECT_FAILURE: a FAILURE_UNIT, a FAILURE_TYPE and an instance (:mod:`autopilot.hil.failure_injection`);
+    refused unless SYS_FAILURE_EN = 1."""
+
+    unit: int
+    failure_type: int
+    instance: int = 0
+    source: CommandSource = _GCS
+
+
 Command = (Arm | Disarm | Takeoff | Land | ReturnToLaunch | Hold | SetMode | StartMission | SetCurrentItem
-           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam)
+           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam | InjectFailure)
 """Every command the flight core takes."""
 
 
@@ -178,6 +189,7 @@ __all__ = [
     "CommandSource",
     "Disarm",
     "Hold",
+    "InjectFailure",
     "Land",
     "OffboardTarget",
     "Reposition",

@@ -78,6 +78,7 @@ from autopilot.flight.commands import (
     CommandSource,
     Disarm,
     Hold,
+    InjectFailure,
     Land,
     OffboardTarget,
     Reposition,
@@ -96,6 +97,7 @@ from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, Mav
 from autopilot.flight.preflight import Preflight
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
+from autopilot.hil.failure_injection import FailureInjector
 from autopilot.hil.records import (
     FLAG_LOCKSTEP,
     MODE_FLAG_CUSTOM_MODE_ENABLED,
@@ -103,7 +105,7 @@ from autopilot.hil.records import (
     HilActuatorControls,
     SimFrame,
 )
-from autopilot.hil.sensor_adapter import TruthState, sensor_frame_from_sim
+from autopilot.hil.sensor_adapter import SensorFrame, TruthState, sensor_frame_from_sim
 from autopilot.mission.items import MissionItem
 from autopilot.mission.sequencer import (
     Climb,
@@ -275,8 +277,9 @@ class AutopilotCore:
             StartMission: self._do_start_mission, SetCurrentItem: self._do_set_current_item,
             ChangeSpeed: self._do_change_speed, Reposition: self._do_reposition,
             SetOffboardTarget: self._do_set_offboard_target, SetController: self._do_set_controller,
-            SetParam: self._do_set_param,
+            SetParam: self._do_set_param, InjectFailure: self._do_inject_failure,
         }
+        self._failures = FailureInjector()
         self._events: list[Event] = []
         self._mode = FlightMode.READY
         self._init_flight_state()
@@ -367,7 +370,7 @@ class AutopilotCore:
         dt_s = 0.0 if self._t_us is None else (t_us - self._t_us) * 1e-6
         self._t_us = t_us
         self._now_s = t = t_us * 1e-6
-        sensors = sensor_frame_from_sim(frame, reset)
+        sensors = self._sensors_of(frame, reset)
         if self._pre.origin is None:
             self._pre.origin = origin_of(sensors)
         self._state = state = self._estimator.update(sensors, self._pre.origin)
@@ -410,7 +413,7 @@ class AutopilotCore:
             self._setpoint = None
             commands = (0.0, 0.0, 0.0, 0.0)
             thrusts = ()
-        self._motor_commands = commands
+        self._motor_commands = commands = self._failures.motors(commands)
         self._battery.integrate(thrusts, dt_s)
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if self._armed else 0)
         reply = HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
@@ -926,6 +929,21 @@ class AutopilotCore:
             return
         self._text(MavSeverity.WARNING, "GCS link lost")
         self._failsafe(action)
+
+    def _sensors_of(self, frame: SimFrame, reset: bool) -> SensorFrame:
+        """The frame's SI sensor records as the (possibly failed, MAV_CMD_INJECT_FAILURE) sensors deliver them."""
+        sensors = sensor_frame_from_sim(frame, reset)
+        return self._failures.apply(sensors) if self._failures.active else sensors
+
+    def _do_inject_failure(self, cmd: InjectFailure, t_s: float) -> CommandResult:
+        if self.params.get("SYS_FAILURE_EN") < 0.5:
+            return CommandResult.denied(CommandReason.NOT_AVAILABLE, "Failure injection disabled (SYS_FAILURE_EN = 0)")
+        why = self._failures.set(cmd.unit, cmd.failure_type, cmd.instance)
+        if why is not None:
+            return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, why)
+        self._text(MavSeverity.WARNING, f"Failure injected: unit {cmd.unit}, type {cmd.failure_type}, "
+                                        f"instance {cmd.instance}")
+        return CommandResult.ok()
 
     def _watch_position(self) -> None:
         """Position loss (PX4: no aiding for EKF2_NOAID_TOUT makes the local position invalid; the commander then

@@ -9,7 +9,8 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.flight.core` (auto-disarm COM_DISARM_*, link-loss timeouts and actions COM_DL_LOSS_T, NAV_DLL_ACT,
   COM_OF_LOSS_T, COM_OBL_ACT, land detector LNDMC_*, WE_TYPE),
 - :mod:`autopilot.flight.battery` (BAT_*),
-- :mod:`autopilot.estimation.base` (EST_SOURCE), :mod:`autopilot.estimation.eskf_params` (EKF2_*).
+- :mod:`autopilot.estimation.base` (EST_SOURCE), :mod:`autopilot.estimation.eskf_params` (EKF2_*),
+- :mod:`autopilot.hil.failure_injection` (SYS_FAILURE_EN).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -23,12 +24,13 @@ from autopilot.estimation import base as estimation
 from autopilot.estimation import eskf_params
 from autopilot.flight import battery, core
 from autopilot.guidance import planner as guidance
+from autopilot.hil import failure_injection
 from autopilot.mission import sequencer
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS + eskf_params.PARAMS
+    + estimation.PARAMS + eskf_params.PARAMS + failure_injection.PARAMS
 )
 
 

@@ -49,6 +49,7 @@ from autopilot.flight.commands import (
     ChangeSpeed,
     Disarm,
     Hold,
+    InjectFailure,
     Land,
     Reposition,
     ReturnToLaunch,
@@ -221,6 +222,9 @@ class CommandHandler:
             if _nan(p[1]) or p[1] < 0:
                 return CommandResult.ok(CommandReason.SPEED_UNCHANGED, "no speed change")
             return ChangeSpeed(p[1], speed_kind_from_mav(p[0]))
+        if c == m2.MAV_CMD_INJECT_FAILURE:
+            return InjectFailure(int(p[0]), int(p[1]), int(p[2])) if not any(map(_nan, p[:3])) else \
+                CommandResult.denied(_BAD, "INJECT_FAILURE: unit, type and instance must be numbers")
         if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] == 0:
                 return Hold()

@@ -21,7 +21,7 @@ import pytest
 mavsdk = pytest.importorskip("mavsdk.asyncio")
 
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle  # noqa: E402
-from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError  # noqa: E402
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync  # noqa: E402
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
@@ -162,3 +162,44 @@ def test_mavsdk_takeoff_and_land_by_action(tmp_path: Path) -> None:
 
     with Stack(tmp_path, speed="10", outs=[port]) as stack:
         run(flight, stack, port, 300.0)
+
+
+def test_mavsdk_failure_plugin_gps_off_mid_mission_lands(tmp_path: Path) -> None:
+    """MAVSDK's Failure plugin (MAV_CMD_INJECT_FAILURE, enabled by SYS_FAILURE_EN as on PX4): GPS off in the middle
+    of a mission; after EKF2_NOAID_TOUT the position is invalid, MAVSDK's health says so and the vehicle lands."""
+    from mavsdk.asyncio.plugins.failure import FailureAsync, FailureError, FailureType, FailureUnit
+
+    port = free_udp_port()
+
+    async def flight(system: Any) -> None:
+        tel, action, mission = TelemetryAsync(system), ActionAsync(system), MissionAsync(system)
+        failure, param = FailureAsync(system), ParamAsync(system)
+        with pytest.raises(FailureError):  # disabled by default
+            await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        await param.set_param_float("SYS_FAILURE_EN", 1.0)
+        health = await first(tel.subscribe_health(), lambda h: h.is_armable and h.is_global_position_ok, 60.0)
+        assert health.is_local_position_ok
+        home = await first(tel.subscribe_home(), lambda h: math.isfinite(h.latitude_deg), 10.0)
+        plan = [MissionItem(latitude_deg=home.latitude_deg + dn / 111_320.0, longitude_deg=home.longitude_deg,
+                            relative_altitude_m=5.0, speed_m_s=3.0, is_fly_through=True, acceptance_radius_m=1.0,
+                            camera_action=MissionItem.CameraAction.NONE,
+                            vehicle_action=MissionItem.VehicleAction.NONE) for dn in (0.0, 40.0, 80.0)]
+        await mission.upload_mission(MissionPlan(plan))
+        for attempt in range(5):  # health comes from the last SYS_STATUS: it may lag the vehicle's own checks
+            try:
+                await action.arm()
+                break
+            except ActionError:
+                if attempt == 4:
+                    raise
+                await asyncio.sleep(1.0)
+        await mission.start_mission()
+        await first(mission.subscribe_mission_progress(), lambda p: p.current >= 1, 120.0)
+        await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        assert await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.LAND, 60.0) == FlightMode.LAND
+        lost = await first(tel.subscribe_health(), lambda h: not h.is_global_position_ok, 10.0)
+        assert not lost.is_global_position_ok
+        assert await first(tel.subscribe_armed(), lambda a: not a, 240.0) is False  # landed, auto-disarmed
+
+    with Stack(tmp_path, speed="10", outs=[port]) as stack:
+        run(flight, stack, port, 400.0)
