@@ -1,6 +1,6 @@
 """The estimator's acceptance figures over several seeds: ``python -m sitl.experiments.estimation_figures``.
 
-    python -m sitl.experiments.estimation_figures [--seeds N] [--json FILE]
+    python -m sitl.experiments.estimation_figures [--seeds N] [--json FILE] [--parts hover,mission,faults]
 
 Per seed (default noise, GPS about 1 m horizontal at 5 Hz with 120 ms latency, truth from the plant): a hover
 (boot alignment, 60 s hover RMS), the 30 m box mission at 5 m/s (RMS, completion, path deviation of the true
@@ -25,6 +25,8 @@ from sitl.physics.plant import PlantConfig
 BOX_M = 30.0
 HOVER_FROM_S = ARM_AT_S + 8.0
 HOVER_S = 60.0
+MISSION_S = 95.0
+"""The mission's simulated time: armed at 12 s, about 65 s of flight, landing and auto-disarm."""
 
 
 def _first(trace: EstimatorTrace, mask: np.ndarray) -> float:
@@ -61,8 +63,8 @@ def hover_figures(seed: int) -> tuple[dict[str, float], np.ndarray]:
 
 
 def mission_figures(seed: int) -> tuple[dict[str, float], np.ndarray]:
-    tr = fly_scored(load_airframe(), PlantConfig(noise=True), seed, 75.0, MISSION_SCRIPT, box_mission(BOX_M))
-    t0, t1 = ARM_AT_S + 2.0, 75.0
+    tr = fly_scored(load_airframe(), PlantConfig(noise=True), seed, MISSION_S, MISSION_SCRIPT, box_mission(BOX_M))
+    t0, t1 = ARM_AT_S + 2.0, MISSION_S
     m = tr.window(t0, t1)
     cruise = m & (tr.true_pos_ned_m[:, 2] < -4.5)
     cover = np.abs(tr.est_pos_ned_m[m, :2] - tr.true_pos_ned_m[m, :2]) <= tr.pos_sd_ned_m[m, :2]
@@ -102,24 +104,33 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=6)
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--parts", default="hover,mission,faults", help="comma-separated: hover, mission, faults")
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
     per_seed: list[dict[str, float]] = []
     hover_cover: list[np.ndarray] = []
     mission_cover: list[np.ndarray] = []
     for seed in range(1, args.seeds + 1):
-        h, hc = hover_figures(seed)
-        mi, mc = mission_figures(seed)
-        per_seed.append({**h, **mi, **fault_figures(seed)})
-        hover_cover.append(hc)
-        mission_cover.append(mc)
+        row: dict[str, float] = {}
+        if "hover" in parts:
+            h, hc = hover_figures(seed)
+            row.update(h)
+            hover_cover.append(hc)
+        if "mission" in parts:
+            mi, mc = mission_figures(seed)
+            row.update(mi)
+            mission_cover.append(mc)
+        if "faults" in parts:
+            row.update(fault_figures(seed))
+        per_seed.append(row)
     keys = per_seed[0].keys()
     out = {
         "seeds": args.seeds,
         "worst": {k: max(s[k] for s in per_seed) if not k.endswith(("completed", "kept_valid"))
                   else min(s[k] for s in per_seed) for k in keys},
         "mean": {k: float(np.mean([s[k] for s in per_seed])) for k in keys},
-        "hover_1sigma_coverage_pooled": float(np.mean(np.concatenate(hover_cover))),
-        "mission_1sigma_coverage_pooled": float(np.mean(np.concatenate(mission_cover))),
+        "hover_1sigma_coverage_pooled": float(np.mean(np.concatenate(hover_cover))) if hover_cover else None,
+        "mission_1sigma_coverage_pooled": float(np.mean(np.concatenate(mission_cover))) if mission_cover else None,
         "per_seed": per_seed,
     }
     text = json.dumps(out, indent=2, sort_keys=True)
