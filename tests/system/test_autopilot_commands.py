@@ -40,8 +40,8 @@ def test_offboard_setpoints_loss_reposition_and_rtl(tmp_path: Path) -> None:
         # holding after the takeoff, the vehicle streams the setpoint it follows (as PX4 does)
         sp = c.recv("POSITION_TARGET_LOCAL_NED", 5.0)
         assert sp is not None and sp.coordinate_frame == m2.MAV_FRAME_LOCAL_NED
-        # (x, y: where the EKF put the vehicle on the ground: its GPS-referenced position, within the GPS error)
-        assert abs(sp.z + 3.0) < 0.05 and math.hypot(sp.x, sp.y) < 2.0 and math.hypot(sp.vx, sp.vy) < 0.05
+        # where the EKF put the vehicle on the ground (home): x, y within the GPS error, z within the baro's
+        assert abs(sp.z + 3.0) < 0.3 and math.hypot(sp.x, sp.y) < 2.0 and math.hypot(sp.vx, sp.vy) < 0.05
         target = (4.0, 2.0, -4.0)
 
         def setpoint() -> None:

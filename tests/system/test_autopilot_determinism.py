@@ -17,7 +17,7 @@ from stack import Stack
 runner = pytest.importorskip("sitl.runner")
 
 SEED = 7
-DURATION_S = 25.0
+DURATION_S = 36.0  # arming waits for the EKF (about 10.4 s), then the mission
 MISSION = """QGC WPL 110
 0\t1\t0\t16\t0\t0\t0\t0\t47.397742\t8.545594\t488.000000\t1
 1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t4.000000\t1
@@ -33,7 +33,7 @@ action = "mission_start"
 [[command]]
 at_s = 1.0
 action = "arm"
-retry_s = 5.0
+retry_s = 15.0
 """
 
 

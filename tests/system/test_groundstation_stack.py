@@ -223,6 +223,7 @@ def test_flight_mission_start_to_landing(flight_gcs: Gcs) -> None:
 
 def test_flight_land_and_disarm(flight_gcs: Gcs) -> None:
     g = flight_gcs
+    poll(g, lambda s: s.get("prearm_ok") is True)  # the EKF's checks (about 10.4 s of sim time)
     ok(g("arm"))
     ok(g("disarm"))
     assert status(g)["armed"] is False

@@ -103,5 +103,5 @@ def test_same_seed_same_inputs_same_log_at_any_speed(tmp_path: Path) -> None:
     assert len(data) == FRAMES
     assert np.array_equal(data["time_usec"], np.arange(FRAMES) * 2000)
     assert data["pos_d_m"].min() < -0.3 and not data["landed"][FRAMES // 2]  # it flew
-    assert np.sum(data["gps"]) >= 15  # GPS at 10 Hz
+    assert np.sum(data["gps"]) >= 9  # GPS at 5 Hz (120 ms latency): 10 fixes in 2 s
     assert np.ptp(data["wind_e_m_s"]) > 1.0  # turbulence and the gust were on
