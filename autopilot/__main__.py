@@ -17,6 +17,9 @@ Endpoints and numbering (ARCHITECTURE.md, processes and links), instance N (defa
 MAVLink 2 message signing is off unless a key is given (``--signing-key``, ``--signing-key-file``, or
 SETUP_SIGNING on a secure link); what it does is described in :mod:`autopilot.shell.signing`.
 
+``python -m autopilot replay LOG`` re-runs the estimator on a simulator frame log instead
+(:mod:`autopilot.shell.replay`).
+
 Exit codes: 0 after SIGINT/SIGTERM, 2 for bad input (an option, a file, a port in use) with one
 error line naming the option and the value.
 """
@@ -156,6 +159,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="report the simulator as stalled after S wall-clock seconds without frames (default 1)")
     p.add_argument("--pin-cpu", type=int_in(0, 4095), default=None, metavar="K",
                    help="pin this process to CPU K (os.sched_setaffinity)")
+    _add_signing_arguments(p)
+    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+                   help="stderr log level (default INFO)")
+    return p
+
+
+def _add_signing_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("MAVLink 2 message signing (off unless a key is given; MAVSDK cannot sign)")
     g.add_argument("--signing-key", type=_signing_key, default=None, metavar="HEX64",
                    help="sign and verify with this 32-byte key (64 hex digits; visible to `ps`: prefer "
@@ -173,9 +183,6 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--signing-secure-links", type=_endpoint_selectors, default=("serial",), metavar="LIST",
                    help="endpoint kinds or names where SETUP_SIGNING (addressed to us) may set the key "
                         "(default: serial)")
-    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
-                   help="stderr log level (default INFO)")
-    return p
 
 
 def resolve_outs(instance: int, extra: Sequence[tuple[str, int]], defaults: bool) -> tuple[tuple[str, int], ...]:
@@ -192,6 +199,10 @@ def resolve_outs(instance: int, extra: Sequence[tuple[str, int]], defaults: bool
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["replay"]:
+        from autopilot.shell.replay import main as replay_main
+        return replay_main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level), stream=sys.stderr,
                         format="%(asctime)s %(name)s %(levelname)s: %(message)s")

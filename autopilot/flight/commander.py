@@ -33,6 +33,7 @@ from autopilot.flight.commands import (
     CommandSource,
     Disarm,
     Hold,
+    InjectFailure,
     Land,
     OffboardTarget,
     Reposition,
@@ -46,6 +47,7 @@ from autopilot.flight.commands import (
     Takeoff,
 )
 from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.estimation_stage import EstimationStage
 from autopilot.flight.events import EventLog, ModeChanged
 from autopilot.flight.land_detector import LandDetector
 from autopilot.flight.mission_bridge import MissionBridge
@@ -104,6 +106,7 @@ class CommanderStages:
     guidance: Guidance
     bridge: MissionBridge
     events: EventLog
+    estimation: EstimationStage
 
 
 class Commander:
@@ -116,6 +119,7 @@ class Commander:
         self.config = config
         self.pre, self.land, self.chain = stages.pre, stages.land, stages.chain
         self.guidance, self.bridge, self.events = stages.guidance, stages.bridge, stages.events
+        self.estimation = stages.estimation
         self.controller_name = controller_name
         self._mode = FlightMode.READY
         self.reset()
@@ -158,8 +162,11 @@ class Commander:
         return self.land.landed is _ON_GROUND
 
     def arming_check(self) -> CommandReason:
-        """Why arming would be refused now (NONE: it would pass)."""
-        return self.pre.arming_check(self.state is not None, self.on_ground())
+        """Why arming would be refused now (NONE: it would pass); the estimator's own checks last."""
+        reason = self.pre.arming_check(self.state is not None, self.on_ground())
+        if reason is CommandReason.NONE and self.estimation.preflight_failure() is not None:
+            return CommandReason.ESTIMATOR_NOT_READY
+        return reason
 
     def no_frame(self) -> CommandResult | None:
         if self.state is None:
@@ -167,8 +174,7 @@ class Commander:
         return None
 
     def set_home_here(self) -> None:
-        truth = self.truth
-        self.pre.set_home(*((0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)))
+        self.pre.set_home(*self.estimation.geodetic(self.state, self.pre.origin, self.truth))
 
     # ---- commands -------------------------------------------------------------------------------
     def apply(self, command: Command, t_s: float | None = None) -> CommandResult:
@@ -297,6 +303,8 @@ def _arm(c: Commander, cmd: Arm, t_s: float) -> CommandResult:
     reason = c.arming_check()
     if reason is CommandReason.NOT_LANDED:
         return CommandResult.denied(reason, "arming denied: not landed")
+    if reason is CommandReason.ESTIMATOR_NOT_READY:
+        return CommandResult.denied(reason, f"Arming denied: {c.estimation.preflight_failure()}")
     if reason is not CommandReason.NONE:
         return CommandResult.rejected(reason, f"arming refused: {reason.value}")
     c.armed = True
@@ -570,11 +578,15 @@ def _set_param(c: Commander, cmd: SetParam, t_s: float) -> CommandResult:
     return CommandResult.ok()
 
 
+def _inject_failure(c: Commander, cmd: InjectFailure, t_s: float) -> CommandResult:
+    return c.estimation.inject(cmd, c.params, c.events)
+
+
 _HANDLERS: dict[type, Callable[[Commander, Any, float], CommandResult]] = {
     Arm: _arm, Disarm: _disarm, Takeoff: _takeoff, Land: _land, ReturnToLaunch: _rtl, Hold: _hold,
     SetMode: _set_mode, StartMission: _start_mission, SetCurrentItem: _set_current_item,
     ChangeSpeed: _change_speed, Reposition: _reposition, SetOffboardTarget: _set_offboard_target,
-    SetController: _set_controller, SetParam: _set_param,
+    SetController: _set_controller, SetParam: _set_param, InjectFailure: _inject_failure,
 }
 
 __all__ = ["Commander", "CommanderConfig", "CommanderStages", "FailsafeRecord"]

@@ -64,15 +64,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from autopilot.control import CONTROLLER_NAMES, WIND_ESTIMATOR_NAMES, make_controller, make_wind_estimator
-from autopilot.estimation.base import (
-    Estimator,
-    EstimatorError,
-    EstimatorSource,
-    TruthEstimator,
-    estimator_source,
-    make_estimator,
-    origin_of,
-)
+from autopilot.estimation.base import TRUTH_FLAGS, EstimatorStatus, origin_of
 from autopilot.flight.battery import BatteryConfig, BatteryModel
 from autopilot.flight.commander import Commander, CommanderConfig, CommanderStages
 from autopilot.flight.commands import (
@@ -93,6 +85,7 @@ from autopilot.flight.commands import (
     Takeoff,
 )
 from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.estimation_stage import EstimationStage
 from autopilot.flight.events import Event, EventLog, ModeChanged, StatusText
 from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
 from autopilot.flight.mission_bridge import MissionBridge
@@ -106,7 +99,6 @@ from autopilot.hil.records import (
     HilActuatorControls,
     SimFrame,
 )
-from autopilot.hil.sensor_adapter import sensor_frame_from_sim
 from autopilot.mission.items import MissionItem
 from autopilot.mission.sequencer import MissionItemReached, SequencerConfig
 from autopilot.model.frames import GeoPoint, Quat, Vec3, euler_from_quat
@@ -115,6 +107,9 @@ from autopilot.model.types import ZERO3, SpeedKind, TrajectoryPoint, VehicleStat
 from autopilot.model.vehicle import Airframe
 
 # ---- records the shell consumes ----------------------------------------------------------------
+
+_TRUTH_VALID = EstimatorStatus(True, True, True, True, False, 0.0, 0.0, 0.0, flags=TRUTH_FLAGS)
+
 
 @dataclass(frozen=True, slots=True)
 class VehicleStatus:
@@ -162,6 +157,14 @@ class VehicleStatus:
     tracking_error_m: float
     controller: str
     offboard_stream_live: bool
+    estimator: EstimatorStatus = _TRUTH_VALID
+    """The estimator's health (ESTIMATOR_STATUS, EKF_STATUS_REPORT, SYS_STATUS bits)."""
+    ekf_in_use: bool = False
+    """EST_SOURCE = 1: the vehicle flies on the EKF (else on the truth)."""
+    ekf_initialised: bool = False
+    odometry_covariance: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """ODOMETRY's pose and velocity covariances (21 each) from the EKF; None on the truth."""
+    estimator_resets: int = 0
 
     @property
     def in_air(self) -> bool:
@@ -204,13 +207,13 @@ class AutopilotCore:
         self._pre = Preflight()
         self._land = LandDetector(LandDetectorConfig.from_params(params))
         self._chain = ControlChain(airframe, params, make_controller(controller, params, airframe))
-        self._estimator: Estimator = TruthEstimator()
-        self._estimator_source = EstimatorSource.TRUTH
+        self._est = EstimationStage()
         self._guidance = Guidance(GuidanceLimits.from_params(params))
         self._events = EventLog()
         self._bridge = MissionBridge(SequencerConfig.from_params(params), self._guidance, self._pre, self._events)
         self._battery = BatteryModel(BatteryConfig.from_params(params))
-        stages = CommanderStages(self._pre, self._land, self._chain, self._guidance, self._bridge, self._events)
+        stages = CommanderStages(self._pre, self._land, self._chain, self._guidance, self._bridge, self._events,
+                                 self._est)
         self._cmd = Commander(airframe, params, CommanderConfig.from_params(params), stages, controller)
         self._wind_type = 0
         self._params_version = -1
@@ -242,13 +245,7 @@ class AutopilotCore:
         self._cmd.configure(CommanderConfig.from_params(p))
         self._land.configure(LandDetectorConfig.from_params(p))
         self._battery.configure(BatteryConfig.from_params(p))
-        source = estimator_source(p)
-        if source is not self._estimator_source:
-            try:
-                self._estimator = make_estimator(source)
-                self._estimator_source = source
-            except EstimatorError as exc:
-                self._events.text(MavSeverity.ERROR, f"{exc}: keeping {self._estimator_source.name}")
+        self._est.configure(p, self._events)
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
             self._wind_type = we
@@ -270,11 +267,11 @@ class AutopilotCore:
         self._t_us = t_us
         cmd = self._cmd
         cmd.now_s = t = t_us * 1e-6
-        sensors = sensor_frame_from_sim(frame, reset)
+        sensors = self._est.sensors_of(frame, reset)
         pre = self._pre
         if pre.origin is None:
             pre.origin = origin_of(sensors)
-        state = self._estimator.update(sensors, pre.origin)
+        state = self._est.update(sensors, pre.origin)
         cmd.state = state
         cmd.truth = sensors.truth
         if self.params.version != self._params_version:
@@ -284,6 +281,8 @@ class AutopilotCore:
             cmd.set_home_here()
             self._events.text(MavSeverity.INFO, "Home position set")
         cmd.step(t, state)
+        if self._est.position_lost(cmd.armed, cmd.flying, self._events):
+            cmd.failsafe_action(Land)
         commands = self._control(t, dt_s, state)
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
         return HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
@@ -314,13 +313,14 @@ class AutopilotCore:
             self._setpoint = None
             commands = (0.0, 0.0, 0.0, 0.0)
             thrusts = ()
-        self._motor_commands = commands
+        self._motor_commands = commands = self._est.motors(commands)
         self._battery.integrate(thrusts, dt_s)
         return commands
 
     def _reset(self, why: str) -> None:
         """Simulator reset: flight state re-initialised (disarmed, READY); mission and parameters kept."""
         self._init_flight_state()
+        self._est.reset()
         self._bridge.set_items(self._bridge.items)
         self._cmd.set_mode(FlightMode.READY)
         self._events.text(MavSeverity.WARNING, f"{why}: flight state re-initialised (disarmed)")
@@ -441,9 +441,11 @@ class AutopilotCore:
         st = cmd.state
         pos = st.pos_ned_m if st is not None else ZERO3
         q = st.q_ned_frd if st is not None else (1.0, 0.0, 0.0, 0.0)
-        truth = cmd.truth
-        lat, lon, alt = (0.0, 0.0, 0.0) if truth is None else (truth.lat_deg, truth.lon_deg, truth.alt_amsl_m)
+        lat, lon, alt = self._est.geodetic(st, pre.origin, cmd.truth)
         why = CommandReason.ALREADY_ARMED if cmd.armed else cmd.arming_check()
+        reason = "" if why is CommandReason.NONE else why.value
+        if why is CommandReason.ESTIMATOR_NOT_READY:
+            reason = self._est.preflight_failure() or reason
         bat = self._battery.estimate
         seq = self._bridge.sequencer
         sp = self._setpoint
@@ -456,11 +458,12 @@ class AutopilotCore:
             home=pre.home, home_ned_m=pre.home_ned, gps_ok=pre.gps_ok, gps_fix_type=pre.gps_fix_type,
             gps_satellites=pre.gps_satellites,
             mission_seq=seq.current_seq, mission_total=seq.total, mission_state=seq.state,
-            arming_ok=why is CommandReason.NONE, arming_reason="" if why is CommandReason.NONE else why.value,
+            arming_ok=why is CommandReason.NONE, arming_reason=reason,
             battery_voltage_v=bat.voltage_v, battery_remaining_pct=bat.remaining_pct,
             battery_current_a=bat.current_a, motor_commands=self._motor_commands, setpoint=sp,
             tracking_error_m=math.dist(sp.pos_ned_m, pos) if sp is not None else 0.0,
             controller=cmd.controller_name, offboard_stream_live=cmd.offboard_target is not None,
+            **self._est.report(),
         )
 
     def _alt_rel_m(self) -> float:

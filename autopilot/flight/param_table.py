@@ -9,7 +9,8 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.flight.core` (auto-disarm COM_DISARM_*, link-loss timeouts and actions COM_DL_LOSS_T, NAV_DLL_ACT,
   COM_OF_LOSS_T, COM_OBL_ACT, land detector LNDMC_*, WE_TYPE),
 - :mod:`autopilot.flight.battery` (BAT_*),
-- :mod:`autopilot.estimation.base` (EST_SOURCE),
+- :mod:`autopilot.estimation.base` (EST_SOURCE), :mod:`autopilot.estimation.eskf_params` (EKF2_*),
+- :mod:`autopilot.hil.failure_injection` (SYS_FAILURE_EN),
 - :mod:`autopilot.model.vehicle_setup` (PX4's setup facts: SYS_AUTOSTART, CAL_ACC0_ID, CAL_GYRO0_ID, CAL_MAG0_ID,
   COM_RC_IN_MODE; fixed).
 
@@ -22,15 +23,17 @@ from __future__ import annotations
 from autopilot import control
 from autopilot.control import mixer
 from autopilot.estimation import base as estimation
+from autopilot.estimation import eskf_params
 from autopilot.flight import battery, core
 from autopilot.guidance import planner as guidance
+from autopilot.hil import failure_injection
 from autopilot.mission import sequencer
 from autopilot.model import vehicle_setup
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS + vehicle_setup.PARAMS
+    + estimation.PARAMS + vehicle_setup.PARAMS + eskf_params.PARAMS + failure_injection.PARAMS
 )
 
 

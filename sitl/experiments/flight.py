@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autopilot.estimation.base import EstimatorSource, make_estimator
 from autopilot.flight.follower import FollowerStep, TrajectoryFollower
 from autopilot.flight.param_table import make_param_store
 from autopilot.guidance.trajectory import Trajectory
@@ -43,6 +44,10 @@ class FlightSpec:
     seed: int = 0
     aero_effects: tuple[str, ...] | None = None
     """The plant's rotor aero effects (``PlantConfig.aero_effects``); None: the airframe file's switches."""
+    estimator_source: int = 0
+    """EST_SOURCE of the flight: 0 the truth, 1 the EKF (flown on from ``start_time_s``: before it the vehicle
+    hovers on the truth while the filter converges, and the trajectory starts then)."""
+    start_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -104,9 +109,11 @@ def fly(airframe: Airframe, spec: FlightSpec) -> Flight:
     if spec.params:
         params.update(dict(spec.params))
     config = start_config(airframe, spec.trajectory, spec.wind, spec.noise, spec.aero_effects)
+    estimator = make_estimator(EstimatorSource(spec.estimator_source), params)
     follower = TrajectoryFollower(airframe, params, spec.controller, spec.trajectory, origin=config.home,
                                   wind_estimator=spec.wind_estimator, compensate=spec.compensate,
-                                  extra_estimators=spec.extra_estimators, start_time_s=0.0)
+                                  extra_estimators=spec.extra_estimators, start_time_s=spec.start_time_s,
+                                  estimator=estimator, estimate_from_s=spec.start_time_s)
     steps: list[FollowerStep] = []
 
     def record(_rec: FrameRecord) -> None:

@@ -10,7 +10,9 @@ integrated exactly; the rigid body is integrated with RK4 unless it rests on the
 contact (the home ground plane, down = 0): a resting vehicle is level, keeps its yaw, does not move
 (differential motor torques while resting are taken by the ground) and reads ``landed``; it lifts off
 in the first physics step that starts with the net vertical force pointing up (thrust above weight);
-a flying vehicle that reaches down >= 0 is put back onto the plane at rest (no sinking, no bounce).
+a flying vehicle that reaches down >= 0 is put back onto the plane at rest (no sinking, no bounce); in the frame of
+that touchdown the specific force (what the accelerometer reads) carries the stopping impulse as the mean
+deceleration over the step, as an integrating IMU sees it.
 
 Rotor aero effects (ground effect, inflow and translational lift, blade flapping; :mod:`sitl.physics.aero`):
 the airframe file switches each on or off, ``PlantConfig.aero_effects`` overrides that for a run.
@@ -22,6 +24,7 @@ sequence. Same seed, same calls: bit-identical states and readings.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -39,6 +42,7 @@ from sitl.physics.dynamics import (
     motor_speeds_after,
     settle_on_ground,
 )
+from sitl.physics.faults import Fault, FaultSchedule, GpsOff, GpsOffset, MotorFailure
 from sitl.physics.sensors import GpsReading, SensorModel, SensorReadings
 from sitl.physics.wind import Gust, WindConfig, WindModel
 
@@ -92,6 +96,8 @@ class PlantConfig:
     aero_effects: tuple[str, ...] | None = None
     """The rotor aero effects switched on (names of :data:`autopilot.model.vehicle.AERO_EFFECTS`); None: the
     airframe file's ``enabled`` keys; ``()``: none (the fast path of :mod:`sitl.physics.dynamics`)."""
+    faults: tuple[Fault, ...] = ()
+    """Scheduled sensor and motor faults (:mod:`sitl.physics.faults`)."""
 
     def __post_init__(self) -> None:
         _finite("PlantConfig.physics_rate_hz", self.physics_rate_hz)
@@ -125,6 +131,9 @@ class PlantConfig:
         if effects is not None and (not isinstance(effects, tuple) or any(n not in AERO_EFFECTS for n in effects)):
             raise ValueError(f"PlantConfig.aero_effects must be a tuple of names out of "
                              f"{', '.join(AERO_EFFECTS)} (or None), got {effects!r}")
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, (GpsOff, GpsOffset, MotorFailure)):
+                raise ValueError(f"PlantConfig.faults[{i}] must be a sitl.physics.faults fault, got {f!r}")
 
     @property
     def physics_period_usec(self) -> int:
@@ -178,6 +187,7 @@ class Plant:
         self._w_max = airframe.motor_speed_max_rad_s
         self._constant_wind = config.wind.is_constant
         self._mean_wind = config.wind.mean_ned_m_s
+        self._faults = FaultSchedule(config.faults) if config.faults else None
         self.reset()
 
     # ---- time ----------------------------------------------------------------------------------
@@ -213,6 +223,8 @@ class Plant:
         self._sensors.reset()
         self._last_sensor_usec: int | None = None
         self._last_step_s: float | None = None
+        self._touchdown_vel: Vec3 | None = None
+        """The velocity with which the vehicle touched down in the last step (None: it did not)."""
         self._state: PlantState | None = None
 
     # ---- stepping ----------------------------------------------------------------------------------
@@ -245,6 +257,11 @@ class Plant:
                                     0.0 if c3 <= 0.0 else w_max if c3 >= 1.0 else c3 * w_max)
         else:
             targets = (0.0, 0.0, 0.0, 0.0)
+        if self._faults is not None:
+            scales = self._faults.motor_scales(self._time_usec)
+            if scales is not None:
+                targets = (targets[0] * scales[0], targets[1] * scales[1], targets[2] * scales[2],
+                           targets[3] * scales[3])
         body, landed, loads, e = self._substeps(targets, duration_usec // period)
         w0, w1, w2, w3 = motor_speeds_after(self._w, targets, e)  # in [0, w_max] but for rounding:
         self._w = (0.0 if w0 < 0.0 else w_max if w0 > w_max else w0, 0.0 if w1 < 0.0 else w_max if w1 > w_max else w1,
@@ -276,6 +293,7 @@ class Plant:
         loads = loads_at(coefs, e)
         t0_usec = self._time_usec
         period = self._period_usec
+        touchdown: Vec3 | None = None
         for k in range(n):
             if not constant_wind:
                 wind = wind_model.update((t0_usec + k * period) * 1e-6, dt, -body[2], (body[3], body[4], body[5]))
@@ -291,9 +309,11 @@ class Plant:
                 body = rk4_step(body, loads, loads_half, loads_end, wind, dt)
             if not landed and body[2] >= 0.0:
                 self._touchdown_down_m_s = body[5]
+                touchdown = (body[3], body[4], body[5])
                 body = settle_on_ground(body)
                 landed = True
             loads = loads_end
+        self._touchdown_vel = touchdown
         return body, landed, loads, e
 
     # ---- outputs -----------------------------------------------------------------------------------
@@ -314,7 +334,15 @@ class Plant:
         wind = self._mean_wind if self._constant_wind else self._wind.wind_ned_m_s
         if self._landed:
             accel: Vec3 = (0.0, 0.0, 0.0)
-            specific_force = rotate_ned_to_frd(q, (0.0, 0.0, -self.dynamics.params.gravity_m_s2))
+            g = self.dynamics.params.gravity_m_s2
+            tv = self._touchdown_vel
+            if tv is not None and self._last_step_s:
+                # touchdown in the last step: the ground stopped the vehicle; an accelerometer integrates that
+                # impulse over its sample, so it reads the mean deceleration over the step (-v / step)
+                k = -1.0 / self._last_step_s
+                specific_force = rotate_ned_to_frd(q, (k * tv[0], k * tv[1], k * tv[2] - g))
+            else:
+                specific_force = rotate_ned_to_frd(q, (0.0, 0.0, -g))
         else:
             if self._loads is None:
                 self._loads = self.dynamics.rotor_loads(self._w, self._targets)
@@ -350,5 +378,10 @@ class Plant:
             interval_s = self._dt_s
         self._last_sensor_usec = now
         st = self.state
-        return self._sensors.sample(now, interval_s, st.pos_ned_m, st.vel_ned_m_s, st.q_ned_frd, st.rate_frd_rad_s,
-                                    st.specific_force_frd_m_s2)
+        readings = self._sensors.sample(now, interval_s, st.pos_ned_m, st.vel_ned_m_s, st.q_ned_frd,
+                                        st.rate_frd_rad_s, st.specific_force_frd_m_s2)
+        if self._faults is not None and readings.gps is not None:
+            gps = self._faults.gps(readings.gps, now, self.config.home.lat_deg)
+            if gps is not readings.gps:
+                readings = dataclasses.replace(readings, gps=gps)
+        return readings

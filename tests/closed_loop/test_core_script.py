@@ -28,7 +28,7 @@ SCRIPT = """
 [[command]]
 at_s = 0.2
 action = "arm"
-retry_s = 2.0
+retry_s = 15.0
 
 [[command]]
 at_s = 1.0
@@ -58,7 +58,7 @@ def fly(airframe: Airframe, mission: Path, script: Path, seed: int) -> tuple[str
     wind = WindConfig(mean_ned_m_s=(1.0, 0.5, 0.0), turbulence="dryden", turbulence_intensity_m_s=0.5)
     plant = Plant(airframe, PlantConfig(noise=True, wind=wind), np.random.default_rng(seed))
     digest = hashlib.sha256()
-    while plant.time_usec < 30_000_000:
+    while plant.time_usec < 45_000_000:  # arming waits for the EKF (about 10.4 s)
         frame = build_frame(plant.state, plant.sensors(), DEFAULT_HOME, False)
         hook(frame)  # the scripted start: right before the step, as the autopilot's loop does
         reply = core.step(frame)
@@ -79,7 +79,9 @@ def test_scripted_mission_flies_to_the_end_and_repeats_exactly(airframe: Airfram
     assert status.mission_state is MissionState.COMPLETE and status.mission_seq == 3
     assert not status.armed and status.mode is FlightMode.READY
     assert hook.script.finished and all(a.result.accepted for a in hook.log if a.final)
-    assert hook.log[0].command.action == "arm" and hook.log[-1].time_usec == 1_000_000
+    assert hook.log[0].command.action == "arm" and any(a.time_usec == 1_000_000 for a in hook.log)
+    armed_at = [a.time_usec for a in hook.log if a.command.action == "arm" and a.final]
+    assert len(armed_at) == 1 and 10_000_000 < armed_at[0] < 12_000_000  # retried until the EKF was ready
     second, _, _ = fly(airframe, mission, script, seed=11)
     assert second == first
     other, _, _ = fly(airframe, mission, script, seed=12)
