@@ -20,14 +20,14 @@ from __future__ import annotations
 from autopilot import control
 from autopilot.control import mixer
 from autopilot.estimation import base as estimation
-from autopilot.flight import battery, core
+from autopilot.flight import battery, core, failsafe
 from autopilot.guidance import planner as guidance
 from autopilot.mission import sequencer
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS
+    + estimation.PARAMS + failsafe.PARAMS
 )
 
 
