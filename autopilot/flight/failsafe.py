@@ -47,12 +47,12 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 
 from autopilot.flight.modes import FlightMode, MavSeverity
+from autopilot.mission.fence import Breach
 from autopilot.model.params import ParamSpec, ParamStore
 
 __all__ = [
     "PARAMS",
     "BatteryWarning",
-    "BreachKind",
     "Condition",
     "FailsafeAction",
     "FailsafeConfig",
@@ -148,15 +148,6 @@ class BatteryWarning(IntEnum):
     EMERGENCY = 4
 
 
-class BreachKind(IntEnum):
-    """FENCE_BREACH (FENCE_STATUS.breach_type): which limit the vehicle is beyond."""
-
-    NONE = 0
-    MIN_ALT = 1
-    MAX_ALT = 2
-    BOUNDARY = 3
-
-
 @dataclass(frozen=True, slots=True)
 class FailsafeConfig:
     """The failsafe parameters, decoded once (see :meth:`from_params`)."""
@@ -223,7 +214,7 @@ class FailsafeInputs:
     """Seconds since the last simulator frame (wall clock)."""
     battery_remaining: float | None = None
     """State of charge, 0..1; None when unknown."""
-    fence_breach: BreachKind = BreachKind.NONE
+    fence_breach: Breach = Breach.NONE
     """The geofence breach the commander acts on (actual, or predicted when GF_PREDICT = 1)."""
     fence_text: str = ""
     """What was breached, for the STATUSTEXT (e.g. "outside the inclusion polygon")."""
@@ -353,7 +344,7 @@ class FailsafeMachine:
             found[Condition.BATTERY_CRITICAL] = cfg.battery_critical_action
         if level >= BatteryWarning.EMERGENCY:
             found[Condition.BATTERY_EMERGENCY] = cfg.battery_emergency_action
-        if inp.fence_breach is not BreachKind.NONE:
+        if inp.fence_breach is not Breach.NONE:
             found[Condition.GEOFENCE] = cfg.fence_action
         if self._position(inp, events) and inp.in_air:
             found[Condition.POSITION] = cfg.pos_action

@@ -9,7 +9,9 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.flight.core` (auto-disarm COM_DISARM_*, link-loss timeouts and actions COM_DL_LOSS_T, NAV_DLL_ACT,
   COM_OF_LOSS_T, COM_OBL_ACT, land detector LNDMC_*, WE_TYPE),
 - :mod:`autopilot.flight.battery` (BAT_*),
-- :mod:`autopilot.estimation.base` (EST_SOURCE).
+- :mod:`autopilot.estimation.base` (EST_SOURCE),
+- :mod:`autopilot.flight.failsafe` (COM_FAIL_ACT_T, COM_LOW_BAT_ACT, BAT_*_THR, GF_*, COM_POS_FS_*, COM_SIMLNK_*),
+- :mod:`autopilot.mission.fence` (RTL_TYPE).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -22,12 +24,12 @@ from autopilot.control import mixer
 from autopilot.estimation import base as estimation
 from autopilot.flight import battery, core, failsafe
 from autopilot.guidance import planner as guidance
-from autopilot.mission import sequencer
+from autopilot.mission import fence, sequencer
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS + failsafe.PARAMS
+    + estimation.PARAMS + failsafe.PARAMS + fence.PARAMS
 )
 
 

@@ -12,7 +12,6 @@ import pytest
 
 from autopilot.flight.failsafe import (
     BatteryWarning,
-    BreachKind,
     Condition,
     FailsafeAction,
     FailsafeConfig,
@@ -22,6 +21,7 @@ from autopilot.flight.failsafe import (
 )
 from autopilot.flight.modes import FlightMode, MavSeverity
 from autopilot.flight.param_table import make_param_store
+from autopilot.mission.fence import Breach
 
 DT = 0.01  # a 100 Hz commander
 FLYING = FailsafeInputs(armed=True, in_air=True, mode=FlightMode.MISSION, user_mode=FlightMode.MISSION,
@@ -166,7 +166,7 @@ def test_a_new_condition_after_a_takeover_acts_again() -> None:
 
 def test_disarm_is_not_cancelled_by_a_mode_change() -> None:
     f = Flight(replace(CFG, fence_action=FailsafeAction.DISARM))
-    breach = replace(FLYING, fence_breach=BreachKind.BOUNDARY)
+    breach = replace(FLYING, fence_breach=Breach.BOUNDARY)
     f.run(1.0, lambda t: breach)
     out = f.run(1.0 + DT, lambda t: replace(breach, user_mode_change=True))
     assert out.action is FailsafeAction.DISARM
@@ -179,7 +179,7 @@ def test_a_toggling_condition_cannot_postpone_the_action() -> None:
     f = Flight(replace(CFG, fence_action=FailsafeAction.RTL))
 
     def toggling(t: float) -> FailsafeInputs:
-        return replace(FLYING, fence_breach=BreachKind.BOUNDARY if t % 3.0 < 2.0 else BreachKind.NONE)
+        return replace(FLYING, fence_breach=Breach.BOUNDARY if t % 3.0 < 2.0 else Breach.NONE)
 
     f.run(60.0, toggling)
     # THEN the delay refills at a quarter of its speed: 2 s used and 0.25 s back per cycle -> RTL in cycle 3
@@ -193,9 +193,9 @@ def test_a_toggling_condition_cannot_postpone_the_action() -> None:
 
 def test_the_delay_refills_slowly_after_a_cleared_condition() -> None:
     f = Flight(replace(CFG, fence_action=FailsafeAction.RTL))
-    f.run(4.0, lambda t: replace(FLYING, fence_breach=BreachKind.BOUNDARY))   # 4 of 5 s used
+    f.run(4.0, lambda t: replace(FLYING, fence_breach=Breach.BOUNDARY))   # 4 of 5 s used
     f.run(8.0, lambda t: FLYING)                                               # 4 s clear: +1 s
-    out = f.run(8.0 + DT, lambda t: replace(FLYING, fence_breach=BreachKind.BOUNDARY))
+    out = f.run(8.0 + DT, lambda t: replace(FLYING, fence_breach=Breach.BOUNDARY))
     assert out.delay_left_s == pytest.approx(2.0, abs=0.05)
 
 
@@ -269,7 +269,7 @@ def test_battery_critical_land() -> None:
 # ---- geofence ----------------------------------------------------------------------------------
 def test_geofence_hold_at_once_with_the_breach_named_then_cleared() -> None:
     f = Flight()
-    breach = replace(FLYING, fence_breach=BreachKind.BOUNDARY, fence_text="outside the inclusion polygon")
+    breach = replace(FLYING, fence_breach=Breach.BOUNDARY, fence_text="outside the inclusion polygon")
     f.run(1.0, lambda t: breach)
     f.run(2.0, lambda t: FLYING)
     assert f.commands() == [(pytest.approx(DT), FailsafeAction.HOLD)]
@@ -283,10 +283,10 @@ def test_geofence_hold_at_once_with_the_breach_named_then_cleared() -> None:
 
 def test_geofence_action_rtl_is_delayed_and_warn_does_nothing() -> None:
     f = Flight(replace(CFG, fence_action=FailsafeAction.RTL))
-    f.run(10.0, lambda t: replace(FLYING, fence_breach=BreachKind.MAX_ALT))
+    f.run(10.0, lambda t: replace(FLYING, fence_breach=Breach.MAX_ALT))
     assert [a for _, a in f.commands()] == [FailsafeAction.HOLD, FailsafeAction.RTL]
     f = Flight(replace(CFG, fence_action=FailsafeAction.WARN))
-    out = f.run(10.0, lambda t: replace(FLYING, fence_breach=BreachKind.MAX_ALT))
+    out = f.run(10.0, lambda t: replace(FLYING, fence_breach=Breach.MAX_ALT))
     assert f.commands() == [] and out.action is FailsafeAction.WARN and out.active == (Condition.GEOFENCE,)
 
 
@@ -340,7 +340,7 @@ def test_offboard_loss_only_in_offboard() -> None:
 def test_the_most_severe_action_wins() -> None:
     f = Flight(replace(CFG, gcs_action=FailsafeAction.HOLD, fence_action=FailsafeAction.LAND))
     f.run(20.0, gcs_quiet_after(10.0))
-    out = f.run(30.0, lambda t: replace(gcs_quiet_after(10.0)(t), fence_breach=BreachKind.BOUNDARY))
+    out = f.run(30.0, lambda t: replace(gcs_quiet_after(10.0)(t), fence_breach=Breach.BOUNDARY))
     assert out.cause is Condition.GEOFENCE and out.action is FailsafeAction.LAND
     assert set(out.active) == {Condition.GCS_LINK, Condition.GEOFENCE}
 
