@@ -15,6 +15,12 @@ commands, honestly and simply:
   (empty), without sag under load; the current is power / voltage.
 
 So the figures say how long the flight has drawn at what load, not what a real pack would measure.
+
+To exercise the battery failsafes in SITL (PX4#4428: they cannot be with defaults), three testing parameters
+in the spirit of PX4's simulator battery (``SIM_BAT_DRAIN``, ``SIM_BAT_MIN_PCT``,
+``docs/en/simulation/failsafes.md``): ``SIM_BAT_START`` is the charge at power-on (%), ``SIM_BAT_DRAIN``
+multiplies the energy drawn (a drain factor; PX4's is a time to empty), ``SIM_BAT_MIN_PCT`` is a floor the
+charge does not go below. Changed in flight, they apply at once (the charge jumps to what they give).
 """
 
 from __future__ import annotations
@@ -37,6 +43,9 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("BAT_PROP_DIAM", 0.0635, 0.01, 2.0, "m", "Propeller diameter for the momentum-theory power (2.5 in)"),
     ParamSpec("BAT_EFF", 0.5, 0.05, 1.0, "", "Figure of merit times motor and ESC efficiency (power estimate)"),
     ParamSpec("BAT_AVIONICS_W", 1.0, 0.0, 100.0, "W", "Electrical power of the electronics while powered"),
+    ParamSpec("SIM_BAT_START", 100.0, 0.0, 100.0, "%", "Testing: state of charge at power-on"),
+    ParamSpec("SIM_BAT_DRAIN", 1.0, 0.0, 1000.0, "", "Testing: factor on the energy drawn (0: never drains)"),
+    ParamSpec("SIM_BAT_MIN_PCT", 0.0, 0.0, 100.0, "%", "Testing: the charge never drops below this"),
 )
 
 
@@ -73,6 +82,9 @@ class BatteryModel:
         self._v_full = p.get("BAT_V_CHARGED")
         self._v_empty = min(p.get("BAT_V_EMPTY"), self._v_full)
         self._avionics_w = p.get("BAT_AVIONICS_W")
+        self._start_frac = 0.01 * p.get("SIM_BAT_START")
+        self._drain = p.get("SIM_BAT_DRAIN")
+        self._min_frac = 0.01 * p.get("SIM_BAT_MIN_PCT")
 
     def reset(self) -> None:
         """A fresh battery (after a simulator reset)."""
@@ -108,7 +120,7 @@ class BatteryModel:
         return self.estimate
 
     def _estimate(self, power_w: float) -> BatteryEstimate:
-        frac = max(0.0, 1.0 - self._energy_used_j / self._capacity_j)
+        frac = max(self._min_frac, 0.0, self._start_frac - self._drain * self._energy_used_j / self._capacity_j)
         voltage = self._cells * (self._v_empty + (self._v_full - self._v_empty) * frac)
         return BatteryEstimate(voltage, power_w / voltage if voltage > 0.0 else 0.0, 100.0 * frac, self._energy_used_j)
 

@@ -138,6 +138,9 @@ class Condition(Enum):
     OFFBOARD = "Offboard lost"
 
 
+_CONDITIONS = tuple(Condition)
+
+
 class BatteryWarning(IntEnum):
     """Battery warning level; the value is MAVLink's MAV_BATTERY_CHARGE_STATE (BATTERY_STATUS.charge_state)."""
 
@@ -419,7 +422,8 @@ class FailsafeMachine:
                 events.append(FailsafeEvent(MavSeverity.CRITICAL, text, cond))
             elif before.get(cond, False) and not now:
                 events.append(FailsafeEvent(MavSeverity.INFO, f"{cond.value}: cleared", cond))
-        self._mon.present = {c: True for c in found}
+        if found or before:
+            self._mon.present = {c: True for c in found}
 
     # ---- entries ----------------------------------------------------------------------------------
     def _track_entries(self, present: dict[Condition, FailsafeAction]) -> None:
@@ -452,7 +456,9 @@ class FailsafeMachine:
     def _select(self) -> _Entry | None:
         """The most severe entry the user has not taken over (ties: the earliest condition in Condition order)."""
         best: _Entry | None = None
-        for cond in Condition:
+        if not self._entries:
+            return None
+        for cond in _CONDITIONS:
             entry = self._entries.get(cond)
             if entry is None or entry.taken_over:
                 continue
@@ -506,7 +512,7 @@ class FailsafeMachine:
             action=action, command=command, resume_user_mode=resume, cause=cause, delayed_action=delayed,
             delay_left_s=self._delay_left_s if delayed is not FailsafeAction.NONE else 0.0,
             events=tuple(events), heartbeat_now=changed, battery_warning=self._mon.battery,
-            active=tuple(c for c in Condition if c in present),
+            active=tuple(c for c in _CONDITIONS if c in present) if present else (),
         )
 
     def _action_text(self, action: FailsafeAction, cause: Condition | None,
