@@ -5,8 +5,11 @@
 ``--connect`` takes a pymavlink connection string (default ``udpout:127.0.0.1:5760``, the autopilot's server
 port; ``--instance N`` selects 5760+10N). ``--timeout`` is how long to wait for the vehicle's heartbeat.
 
-Commands: status, watch, mission {upload,download,clear,start,check}, arm, disarm, takeoff, land, rtl, hold,
-mode, goto, param {list,get,set,save,load}, wait {mission-complete,landed,disarmed}, launch, demo.
+Commands: status, watch, mission {upload,download,clear,start,check}, fence {upload,download,clear},
+rally {upload,download,clear}, arm, disarm, takeoff, land, rtl, hold, mode, goto, param {list,get,set,save,load},
+wait {mission-complete,landed,disarmed}, launch, demo. ``fence`` and ``rally`` read and write the ``geoFence`` and
+``rallyPoints`` sections of a QGroundControl ``.plan`` file; ``mission upload x.plan`` uploads the mission and,
+when the file has those sections, the fence and rally lists too (as QGroundControl does: an empty section clears).
 
 Exit codes: 0 success; 1 the vehicle refused or did not answer (the reason, a MAV_RESULT or MISSION_ACK
 type name, is printed); 2 usage or input error (nothing is sent to the vehicle). ``--json`` prints data as
@@ -26,10 +29,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from groundstation.client import (
+    MAV_MISSION_TYPE_FENCE,
+    MAV_MISSION_TYPE_RALLY,
     ClientError,
     RefusedError,
     VehicleClient,
     default_url,
+    mission_result_name,
 )
 from groundstation.missionfile import (
     Mission,
@@ -126,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     watch.add_argument("--duration", type=_positive_float, default=None, metavar="S", help=argparse.SUPPRESS)
 
     _add_mission_parser(add)
+    _add_list_parsers(add)
 
     _add_flight_parsers(add)
 
@@ -156,6 +163,19 @@ def _add_mission_parser(add: Callable[[str, str], argparse.ArgumentParser]) -> N
     for name, text in (("clear", "clear the vehicle's mission"), ("start", "start the mission (MISSION_START)")):
         p = msub.add_parser(name, help=text)
         p.add_argument("--json", action="store_true", default=argparse.SUPPRESS)
+
+
+def _add_list_parsers(add: Callable[[str, str], argparse.ArgumentParser]) -> None:
+    """``fence`` and ``rally`` {upload FILE, download FILE, clear}."""
+    for list_name, what in (("fence", "the geofence"), ("rally", "the rally points")):
+        lst = add(list_name, f"upload, download or clear {what} (a QGroundControl .plan file)")
+        lsub = lst.add_subparsers(dest="list_command", metavar="ACTION", required=True)
+        for name, text in (("upload", f"upload {what} of a .plan file"),
+                           ("download", f"download {what} to a .plan file"), ("clear", f"clear {what}")):
+            p = lsub.add_parser(name, help=text)
+            if name != "clear":
+                p.add_argument("file", metavar="FILE")
+            p.add_argument("--json", action="store_true", default=argparse.SUPPRESS)
 
 
 def _add_flight_parsers(add: Callable[[str, str], argparse.ArgumentParser]) -> None:
@@ -382,7 +402,56 @@ def _mission_upload(cli: Cli) -> int:
         raise
     cli.emit({"file": path, "items": len(mission.items), "system_id": client.sysid, "result": "MAV_MISSION_ACCEPTED"},
              f"uploaded {len(mission.items)} mission items from {path} to system {client.sysid}")
+    for kind, items in (("fence", mission.fence), ("rally", mission.rally)):
+        if items is not None:
+            _upload_list(cli, kind, items, path)
     return EXIT_OK
+
+
+_LIST_TYPES = {"fence": MAV_MISSION_TYPE_FENCE, "rally": MAV_MISSION_TYPE_RALLY}
+_LIST_WHAT = {"fence": "fence items", "rally": "rally points"}
+
+
+def _upload_list(cli: Cli, kind: str, items: Sequence[Any], path: str) -> None:
+    client = cli.client()
+    try:
+        client.upload_mission(items, mission_type=_LIST_TYPES[kind])
+    except RefusedError as exc:
+        at = f" at item {exc.seq}" if exc.seq is not None else ""
+        why = mission_result_name(exc.result) if exc.result is not None else str(exc)
+        raise RefusedError(f"{kind} upload refused{at}: {why}; the vehicle keeps its previous {kind}",
+                           exc.result, exc.seq) from None
+    cli.emit({"file": path, "list": kind, "items": len(items), "system_id": client.sysid,
+              "result": "MAV_MISSION_ACCEPTED"},
+             f"uploaded {len(items)} {_LIST_WHAT[kind]} from {path} to system {client.sysid}")
+
+
+def cmd_list(kind: str) -> Callable[[Cli], int]:
+    """``fence`` / ``rally`` {upload,download,clear}: the fence or rally list, in a .plan's section."""
+    def run(cli: Cli) -> int:
+        action = cli.args.list_command
+        if action == "upload":
+            mission = _read_mission(cli.args.file)
+            items = mission.fence if kind == "fence" else mission.rally
+            if items is None:
+                raise UsageError(f"{cli.args.file}: no {'geoFence' if kind == 'fence' else 'rallyPoints'} section")
+            _upload_list(cli, kind, items, cli.args.file)
+            return EXIT_OK
+        client = cli.client()
+        if action == "clear":
+            client.clear_mission(mission_type=_LIST_TYPES[kind])
+            cli.emit({"command": f"{kind} clear", "result": "MAV_MISSION_ACCEPTED"}, f"{kind} cleared")
+            return EXIT_OK
+        path = cli.args.file
+        if mission_format(path) != "plan":
+            raise UsageError(f"{path}: {kind} lists are written to a QGroundControl .plan file")
+        items = tuple(client.download_mission(mission_type=_LIST_TYPES[kind]))
+        mission = Mission(items=(), fence=items if kind == "fence" else None, rally=items if kind == "rally" else None)
+        _write_atomically(path, format_mission(mission, "plan"))
+        cli.emit({"file": path, "list": kind, "items": len(items), "system_id": client.sysid},
+                 f"downloaded {len(items)} {_LIST_WHAT[kind]} from system {client.sysid} to {path}")
+        return EXIT_OK
+    return run
 
 
 def _mission_download(cli: Cli) -> int:
@@ -559,6 +628,8 @@ COMMANDS: dict[str, Callable[[Cli], int]] = {
     "status": cmd_status,
     "watch": cmd_watch,
     "mission": cmd_mission,
+    "fence": cmd_list("fence"),
+    "rally": cmd_list("rally"),
     "arm": _simple("arm", lambda c: c.arm(), "armed"),
     "disarm": cmd_disarm,
     "takeoff": cmd_takeoff,

@@ -81,6 +81,8 @@ MAV_RESULT_UNSUPPORTED = 3
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_OPERATION_CANCELLED = 15
 MAV_MISSION_TYPE_MISSION = 0
+MAV_MISSION_TYPE_FENCE = 1
+MAV_MISSION_TYPE_RALLY = 2
 MAV_DO_REPOSITION_FLAGS_CHANGE_MODE = 1
 DISARM_FORCE_MAGIC = 21196
 MAV_FRAME_GLOBAL_INT = 5
@@ -482,25 +484,29 @@ class _Missions(_Commands):
     """The mission part of :class:`VehicleClient`: upload, download, clear (the MAVLink mission protocol)."""
 
 
-    def _is_mission_msg(self, m: Any, kinds: Iterable[str]) -> bool:
+    def _is_mission_msg(self, m: Any, kinds: Iterable[str], mission_type: int = MAV_MISSION_TYPE_MISSION) -> bool:
         return (m.get_type() in kinds and self._addressed_to_us(m)
-                and getattr(m, "mission_type", MAV_MISSION_TYPE_MISSION) == MAV_MISSION_TYPE_MISSION)
+                and getattr(m, "mission_type", MAV_MISSION_TYPE_MISSION) == mission_type)
 
-    def _send_item(self, item: MissionItem, seq: int, legacy: bool) -> None:
+    def _send_item(self, item: MissionItem, seq: int, legacy: bool,
+                   mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
         ident = self._require_identity()
         if legacy:
             self.mav.mission_item_send(ident.sysid, ident.compid, seq, item.frame, item.command, int(item.current),
                                        int(item.autocontinue), item.param1, item.param2, item.param3, item.param4,
-                                       item.x, item.y, item.z, MAV_MISSION_TYPE_MISSION)
+                                       item.x, item.y, item.z, mission_type)
             return
         x, y = to_int_xy(item)
         self.mav.mission_item_int_send(ident.sysid, ident.compid, seq, item.frame, item.command, int(item.current),
                                        int(item.autocontinue), item.param1, item.param2, item.param3, item.param4,
-                                       x, y, item.z, MAV_MISSION_TYPE_MISSION)
+                                       x, y, item.z, mission_type)
 
     def upload_mission(self, items: Sequence[MissionItem],
-                       progress: Callable[[int, int], None] | None = None) -> None:
+                       progress: Callable[[int, int], None] | None = None,
+                       mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
         """Upload ``items`` as the vehicle's mission (seq 0..n-1); an empty list clears it.
+
+        ``mission_type`` picks the list: MISSION (0), FENCE (1) or RALLY (2).
 
         ``progress(items_sent, total)`` after each item. RefusedError with the MISSION_ACK type name and the seq
         the vehicle stopped at; ProtocolTimeoutError when it stops answering (then MISSION_ACK OPERATION_CANCELLED
@@ -514,23 +520,23 @@ class _Missions(_Commands):
         retries = 0
 
         def send_count() -> None:
-            self.mav.mission_count_send(ident.sysid, ident.compid, count, MAV_MISSION_TYPE_MISSION)
+            self.mav.mission_count_send(ident.sysid, ident.compid, count, mission_type)
 
         send_count()
         while True:
-            msg = self.wait_for(lambda m: self._is_mission_msg(m, kinds), MISSION_TIMEOUT_S)
+            msg = self.wait_for(lambda m: self._is_mission_msg(m, kinds, mission_type), MISSION_TIMEOUT_S)
             if msg is None:
                 retries += 1
                 if retries > MISSION_RETRIES:
                     self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED,
-                                              MAV_MISSION_TYPE_MISSION)
+                                              mission_type)
                     where = "MISSION_COUNT" if last_sent is None else f"item {last_sent[0]}"
                     raise ProtocolTimeoutError(f"mission upload: no answer to {where} after {MISSION_RETRIES} retries "
                                           f"({MISSION_TIMEOUT_S:g} s each); the vehicle keeps its old mission")
                 if last_sent is None:
                     send_count()
                 else:
-                    self._send_item(items[last_sent[0]], last_sent[0], last_sent[1])
+                    self._send_item(items[last_sent[0]], last_sent[0], last_sent[1], mission_type)
                 continue
             kind = msg.get_type()
             if kind == "MISSION_ACK":
@@ -548,7 +554,7 @@ class _Missions(_Commands):
                 continue  # not ours to answer; the vehicle will time out or re-request
             retries = 0
             legacy = kind == "MISSION_REQUEST"
-            self._send_item(items[seq], seq, legacy)
+            self._send_item(items[seq], seq, legacy, mission_type)
             last_sent = (seq, legacy)
             if seq > highest:
                 highest = seq
@@ -566,13 +572,15 @@ class _Missions(_Commands):
                            param2=m.param2, param3=m.param3, param4=m.param4, autocontinue=bool(m.autocontinue),
                            current=bool(m.current))
 
-    def download_mission(self, progress: Callable[[int, int], None] | None = None) -> list[MissionItem]:
-        """The vehicle's mission: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT per seq, MISSION_ACK."""
+    def download_mission(self, progress: Callable[[int, int], None] | None = None,
+                         mission_type: int = MAV_MISSION_TYPE_MISSION) -> list[MissionItem]:
+        """The vehicle's mission (or fence, rally list): MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT
+        per seq, MISSION_ACK."""
         ident = self._require_identity()
         count_msg = None
         for _ in range(MISSION_RETRIES + 1):
-            self.mav.mission_request_list_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION)
-            count_msg = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_COUNT", "MISSION_ACK")),
+            self.mav.mission_request_list_send(ident.sysid, ident.compid, mission_type)
+            count_msg = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_COUNT", "MISSION_ACK"), mission_type),
                                       MISSION_TIMEOUT_S)
             if count_msg is not None:
                 break
@@ -587,10 +595,11 @@ class _Missions(_Commands):
             got = None
 
             def is_item(m: Any, wanted: int = seq) -> bool:
-                return self._is_mission_msg(m, kinds) and (m.get_type() == "MISSION_ACK" or m.seq == wanted)
+                return (self._is_mission_msg(m, kinds, mission_type)
+                        and (m.get_type() == "MISSION_ACK" or m.seq == wanted))
 
             for _ in range(MISSION_RETRIES + 1):
-                self.mav.mission_request_int_send(ident.sysid, ident.compid, seq, MAV_MISSION_TYPE_MISSION)
+                self.mav.mission_request_int_send(ident.sysid, ident.compid, seq, mission_type)
                 got = self.wait_for(is_item, MISSION_ITEM_TIMEOUT_S)
                 if got is not None:
                     break
@@ -603,15 +612,15 @@ class _Missions(_Commands):
             items.append(self._item_from_msg(got))
             if progress is not None:
                 progress(seq + 1, count)
-        self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION)
+        self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, mission_type)
         return items
 
-    def clear_mission(self) -> None:
-        """MISSION_CLEAR_ALL until MISSION_ACK (RefusedError if its type is not ACCEPTED)."""
+    def clear_mission(self, mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
+        """MISSION_CLEAR_ALL (of ``mission_type``) until MISSION_ACK (RefusedError if its type is not ACCEPTED)."""
         ident = self._require_identity()
         for _ in range(MISSION_RETRIES + 1):
-            self.mav.mission_clear_all_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION)
-            ack = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_ACK",)), MISSION_TIMEOUT_S)
+            self.mav.mission_clear_all_send(ident.sysid, ident.compid, mission_type)
+            ack = self.wait_for(lambda m: self._is_mission_msg(m, ("MISSION_ACK",), mission_type), MISSION_TIMEOUT_S)
             if ack is not None:
                 if ack.type != MAV_MISSION_ACCEPTED:
                     raise RefusedError(f"mission clear refused: {mission_result_name(ack.type)}", ack.type)

@@ -109,12 +109,16 @@ class MissionItem:
 class Mission:
     """Mission items in upload order (seq 0..n-1) and the home position the file names, if any.
 
-    ``notes`` lists what the file held that is not uploaded (a .plan's geofence or rally points).
+    ``notes`` lists what the file held that is not uploaded. ``fence`` and ``rally`` are a .plan's geofence and
+    rally points as fence and rally list items (MAV_MISSION_TYPE 1 and 2; :func:`plan_fence_items`,
+    :func:`plan_rally_items`); None when the file has no such section (then those lists are left alone).
     """
 
     items: tuple[MissionItem, ...]
     home: HomePosition | None = None
     notes: tuple[str, ...] = field(default=())
+    fence: tuple[MissionItem, ...] | None = None
+    rally: tuple[MissionItem, ...] | None = None
     locations: tuple[str, ...] = field(default=())
     """Where each item is in its file ("line 5", "mission.items[3]"); empty for a mission not read from a file."""
 
@@ -446,15 +450,132 @@ def parse_plan(text: str, source: str = "") -> Mission:
         raise MissionFileError("mission", "items", "missing or not a list", source)
     home = _plan_home(mission.get("plannedHomePosition"), source)
     items = [_plan_item(raw, f"mission.items[{i}]", source) for i, raw in enumerate(raw_items)]
-    notes: list[str] = []
-    fence = doc.get("geoFence")
-    if isinstance(fence, dict) and (fence.get("polygons") or fence.get("circles")):
-        notes.append("the geofence in this file is not uploaded (mission items only)")
-    rally = doc.get("rallyPoints")
-    if isinstance(rally, dict) and rally.get("points"):
-        notes.append("the rally points in this file are not uploaded (mission items only)")
-    return Mission(items=tuple(items), home=home, notes=tuple(notes),
+    fence = plan_fence_items(doc["geoFence"], source) if "geoFence" in doc else None
+    rally = plan_rally_items(doc["rallyPoints"], source) if "rallyPoints" in doc else None
+    return Mission(items=tuple(items), home=home, fence=fence, rally=rally,
                    locations=tuple(f"mission.items[{i}]" for i in range(len(items))))
+
+
+# QGroundControl .plan geoFence and rallyPoints (QGC GeoFenceController.h, RallyPointController.h,
+# QGCMapCircle.h): "geoFence": {"version": 2, "polygons": [{"inclusion": true, "polygon": [[lat, lon], ...],
+# "version": 1}], "circles": [{"inclusion": false, "circle": {"center": [lat, lon], "radius": r}, "version": 1}],
+# "breachReturn": [lat, lon, alt]} and "rallyPoints": {"version": 2, "points": [[lat, lon, alt], ...]}.
+# On the wire (MAVLink common.xml MAV_CMD_NAV_FENCE_*): polygons, then circles, then the return point, in frame
+# GLOBAL as QGroundControl sends them; rally points in GLOBAL_RELATIVE_ALT (QGC's rally altitudes are above home).
+
+CMD_FENCE_RETURN_POINT = 5000
+CMD_FENCE_POLYGON_VERTEX_INCLUSION = 5001
+CMD_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
+CMD_FENCE_CIRCLE_INCLUSION = 5003
+CMD_FENCE_CIRCLE_EXCLUSION = 5004
+CMD_RALLY_POINT = 5100
+_FRAME_GLOBAL = 0
+_FRAME_GLOBAL_RELATIVE_ALT = 3
+
+
+def _latlon(value: Any, location: str, field_name: str, source: str, n: int = 2) -> list[float]:
+    if not isinstance(value, list) or len(value) != n:
+        what = "[latitude, longitude]" if n == 2 else "[latitude, longitude, altitude]"
+        raise MissionFileError(location, field_name, f"expected {what}", source)
+    out = [_json_number(v, location, f"{field_name}[{i}]", source, allow_null=False) for i, v in enumerate(value)]
+    if not -90.0 <= out[0] <= 90.0:
+        raise MissionFileError(location, f"{field_name}[0] (latitude)", f"{out[0]} is outside -90..90", source)
+    if not -180.0 <= out[1] <= 180.0:
+        raise MissionFileError(location, f"{field_name}[1] (longitude)", f"{out[1]} is outside -180..180", source)
+    if not all(math.isfinite(v) for v in out):
+        raise MissionFileError(location, field_name, "not finite", source)
+    return out
+
+
+def _inclusion(raw: dict[str, Any], location: str, source: str) -> bool:
+    value = raw.get("inclusion", True)
+    if not isinstance(value, bool):
+        raise MissionFileError(location, "inclusion", f"{value!r} is not true or false", source)
+    return value
+
+
+def _section(raw: Any, name: str, source: str) -> dict[str, Any]:
+    if not isinstance(raw, dict):
+        raise MissionFileError("top level", name, "not an object", source)
+    return raw
+
+
+def plan_fence_items(raw: Any, source: str = "") -> tuple[MissionItem, ...]:
+    """A .plan ``geoFence`` section as fence list items; raises MissionFileError naming the polygon or circle."""
+    fence = _section(raw, "geoFence", source)
+    items: list[MissionItem] = []
+    polygons = fence.get("polygons", [])
+    circles = fence.get("circles", [])
+    if not isinstance(polygons, list) or not isinstance(circles, list):
+        raise MissionFileError("geoFence", "polygons/circles", "expected lists", source)
+    for i, poly in enumerate(polygons):
+        location = f"geoFence.polygons[{i}]"
+        if not isinstance(poly, dict) or not isinstance(poly.get("polygon"), list):
+            raise MissionFileError(location, "polygon", "expected an object with a list of [lat, lon]", source)
+        vertices = [_latlon(v, location, f"polygon[{k}]", source) for k, v in enumerate(poly["polygon"])]
+        if len(vertices) < 3:
+            raise MissionFileError(location, "polygon", f"{len(vertices)} vertices (a polygon needs >= 3)", source)
+        cmd = CMD_FENCE_POLYGON_VERTEX_INCLUSION if _inclusion(poly, location, source) \
+            else CMD_FENCE_POLYGON_VERTEX_EXCLUSION
+        items += [MissionItem(command=cmd, frame=_FRAME_GLOBAL, x=lat, y=lon, z=0.0, param1=float(len(vertices)),
+                              autocontinue=False) for lat, lon in vertices]
+    for i, circ in enumerate(circles):
+        location = f"geoFence.circles[{i}]"
+        if not isinstance(circ, dict) or not isinstance(circ.get("circle"), dict):
+            raise MissionFileError(location, "circle", "expected an object with a circle {center, radius}", source)
+        lat, lon = _latlon(circ["circle"].get("center"), location, "circle.center", source)
+        radius = _json_number(circ["circle"].get("radius"), location, "circle.radius", source, allow_null=False)
+        if not (math.isfinite(radius) and radius > 0.0):
+            raise MissionFileError(location, "circle.radius", f"{radius} m (need > 0)", source)
+        cmd = CMD_FENCE_CIRCLE_INCLUSION if _inclusion(circ, location, source) else CMD_FENCE_CIRCLE_EXCLUSION
+        items.append(MissionItem(command=cmd, frame=_FRAME_GLOBAL, x=lat, y=lon, z=0.0, param1=radius,
+                                 autocontinue=False))
+    if fence.get("breachReturn") is not None:
+        lat, lon, alt = _latlon(fence["breachReturn"], "geoFence", "breachReturn", source, n=3)
+        items.append(MissionItem(command=CMD_FENCE_RETURN_POINT, frame=_FRAME_GLOBAL_RELATIVE_ALT, x=lat, y=lon,
+                                 z=alt, autocontinue=False))
+    return tuple(items)
+
+
+def plan_rally_items(raw: Any, source: str = "") -> tuple[MissionItem, ...]:
+    """A .plan ``rallyPoints`` section as rally list items (GLOBAL_RELATIVE_ALT)."""
+    rally = _section(raw, "rallyPoints", source)
+    points = rally.get("points", [])
+    if not isinstance(points, list):
+        raise MissionFileError("rallyPoints", "points", "expected a list of [lat, lon, alt]", source)
+    return tuple(MissionItem(command=CMD_RALLY_POINT, frame=_FRAME_GLOBAL_RELATIVE_ALT, x=lat, y=lon, z=alt,
+                             autocontinue=False)
+                 for lat, lon, alt in (_latlon(p, f"rallyPoints.points[{i}]", "point", source, n=3)
+                                       for i, p in enumerate(points)))
+
+
+def fence_document(items: Sequence[MissionItem]) -> dict[str, Any]:
+    """The .plan ``geoFence`` section of fence list items (the inverse of :func:`plan_fence_items`)."""
+    polygons: list[dict[str, Any]] = []
+    circles: list[dict[str, Any]] = []
+    doc: dict[str, Any] = {"circles": circles, "polygons": polygons, "version": 2}
+    i = 0
+    while i < len(items):
+        item = items[i]
+        if item.command in (CMD_FENCE_POLYGON_VERTEX_INCLUSION, CMD_FENCE_POLYGON_VERTEX_EXCLUSION):
+            n = max(1, int(item.param1)) if math.isfinite(item.param1) else 1
+            run = items[i:i + n]
+            polygons.append({"inclusion": item.command == CMD_FENCE_POLYGON_VERTEX_INCLUSION,
+                             "polygon": [[v.x, v.y] for v in run], "version": 1})
+            i += len(run)
+            continue
+        if item.command in (CMD_FENCE_CIRCLE_INCLUSION, CMD_FENCE_CIRCLE_EXCLUSION):
+            circles.append({"circle": {"center": [item.x, item.y], "radius": _json_value(item.param1)},
+                            "inclusion": item.command == CMD_FENCE_CIRCLE_INCLUSION, "version": 1})
+        elif item.command == CMD_FENCE_RETURN_POINT:
+            doc["breachReturn"] = [item.x, item.y, _json_value(item.z)]
+        i += 1
+    return doc
+
+
+def rally_document(items: Sequence[MissionItem]) -> dict[str, Any]:
+    """The .plan ``rallyPoints`` section of rally list items."""
+    return {"points": [[p.x, p.y, _json_value(p.z)] for p in items if p.command == CMD_RALLY_POINT], "version": 2}
 
 
 def _json_value(value: float) -> float | None:
@@ -491,7 +612,7 @@ def plan_document(mission: Mission, firmware_type: int = 0, vehicle_type: int = 
         items.append(entry)
     return {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": fence_document(mission.fence or ()),
         "groundStation": "quadpilot",
         "mission": {
             "cruiseSpeed": 5,
@@ -503,7 +624,7 @@ def plan_document(mission: Mission, firmware_type: int = 0, vehicle_type: int = 
             "vehicleType": vehicle_type,
             "version": 2,
         },
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": rally_document(mission.rally or ()),
         "version": 1,
     }
 

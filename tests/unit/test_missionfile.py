@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -221,10 +224,61 @@ def test_plan_wrong_file_type_and_bad_json_are_refused() -> None:
     assert err.location.startswith("line ") and err.field == "json"
 
 
-def test_plan_geofence_is_noted_not_uploaded() -> None:
+def plan_with_fence_and_rally() -> dict[str, Any]:
     doc = json.loads(plan_text())
-    doc["geoFence"]["polygons"] = [{"polygon": [[47.0, 8.0]], "inclusion": True}]
-    assert any("geofence" in n for n in parse_plan(json.dumps(doc)).notes)
+    doc["geoFence"] = {
+        "version": 2,
+        "polygons": [{"inclusion": True, "version": 1,
+                      "polygon": [[47.3982, 8.5449], [47.3982, 8.5463], [47.3973, 8.5463], [47.3973, 8.5449]]}],
+        "circles": [{"inclusion": False, "version": 1, "circle": {"center": [47.3978, 8.5456], "radius": 12.5}}],
+        "breachReturn": [47.3977, 8.5455, 15.0],
+    }
+    doc["rallyPoints"] = {"version": 2, "points": [[47.3985, 8.5456, 20.0], [47.3970, 8.5440, 25.0]]}
+    return doc
+
+
+def test_plan_geofence_and_rally_points_become_fence_and_rally_items() -> None:
+    mission = parse_plan(json.dumps(plan_with_fence_and_rally()))
+    assert mission.fence is not None and mission.rally is not None
+    assert [(i.command, i.frame, i.param1) for i in mission.fence] == [(5001, 0, 4.0)] * 4 + [(5004, 0, 12.5),
+                                                                                            (5000, 3, 0.0)]
+    assert (mission.fence[1].x, mission.fence[1].y) == (47.3982, 8.5463)
+    assert [(i.command, i.frame, i.x, i.y, i.z) for i in mission.rally] == [(5100, 3, 47.3985, 8.5456, 20.0),
+                                                                           (5100, 3, 47.3970, 8.5440, 25.0)]
+
+
+def test_plan_without_sections_leaves_the_lists_alone_and_empty_sections_clear() -> None:
+    doc = json.loads(plan_text())
+    doc.pop("geoFence", None)
+    doc.pop("rallyPoints", None)
+    mission = parse_plan(json.dumps(doc))
+    assert mission.fence is None and mission.rally is None
+    doc["geoFence"] = {"version": 2, "polygons": [], "circles": []}
+    doc["rallyPoints"] = {"version": 2, "points": []}
+    mission = parse_plan(json.dumps(doc))
+    assert mission.fence == () and mission.rally == ()
+
+
+def test_plan_fence_and_rally_round_trip_through_the_writer() -> None:
+    mission = parse_plan(json.dumps(plan_with_fence_and_rally()))
+    again = parse_plan(format_plan(mission))
+    assert again.fence == mission.fence and again.rally == mission.rally
+
+
+@pytest.mark.parametrize(
+    ("mutate", "where"),
+    [
+        (lambda d: d["geoFence"]["polygons"][0].update(polygon=[[47.0, 8.0], [47.1, 8.0]]), "geoFence.polygons[0]"),
+        (lambda d: d["geoFence"]["polygons"][0]["polygon"][2].__setitem__(0, 95.0), "geoFence.polygons[0]"),
+        (lambda d: d["geoFence"]["circles"][0]["circle"].update(radius=0), "geoFence.circles[0]"),
+        (lambda d: d["rallyPoints"]["points"][1].pop(), "rallyPoints.points[1]"),
+    ],
+)
+def test_plan_bad_fence_or_rally_is_refused_naming_it(mutate: Callable[[dict[str, Any]], None], where: str) -> None:
+    doc = plan_with_fence_and_rally()
+    mutate(doc)
+    with pytest.raises(MissionFileError, match=re.escape(where)):
+        parse_plan(json.dumps(doc))
 
 
 # --------------------------------------------------------------------------- wire conversions and helpers
