@@ -155,7 +155,9 @@ class GcsHub:
         self.endpoints: list[Endpoint] = list(endpoints)
         self.links: dict[Peer, Link] = {}
         self.last_gcs_heartbeat_s: float | None = None
-        """Wall-clock time of the last HEARTBEAT from any ground station (GCS link-loss detection)."""
+        """Wall-clock time of the last HEARTBEAT of type GCS (GCS link-loss detection). Only MAV_TYPE_GCS counts:
+        a companion script or another vehicle heartbeating on the link must not mask a lost ground station
+        (PX4#5804; PX4 Commander counts only GCS heartbeats)."""
         self.signing = signing
         """Message signing (None: none in this process; SETUP_SIGNING is then ignored)."""
         self._reject_logged_s = -1e9
@@ -297,7 +299,8 @@ class GcsHub:
                     link.quiet_reported = False
                     log.info("ground station on %s is back", link.peer)
                 if mtype == "HEARTBEAT":
-                    self.last_gcs_heartbeat_s = now
+                    if getattr(msg, "type", None) == mavlink2.MAV_TYPE_GCS:
+                        self.last_gcs_heartbeat_s = now
                     ident = (src, msg.get_srcComponent())
                     if ident not in link.remotes:
                         link.remotes.add(ident)
