@@ -9,7 +9,8 @@ only here. Every ``time_boot_ms``/``time_usec`` is simulated time: the last fram
 :class:`StreamSchedule` holds one link's stream intervals (wall clock) and says which messages are due.
 Defaults (MAVLINK_REQUIREMENTS.md section 2): ATTITUDE 20 Hz; ATTITUDE_QUATERNION, GLOBAL_POSITION_INT,
 LOCAL_POSITION_NED 10 Hz; VFR_HUD 4 Hz; EXTENDED_SYS_STATE 2 Hz; SYS_STATUS, GPS_RAW_INT,
-BATTERY_STATUS, MISSION_CURRENT, SERVO_OUTPUT_RAW 1 Hz; HOME_POSITION 0.5 Hz. HEARTBEAT is not a stream:
+BATTERY_STATUS, MISSION_CURRENT, SERVO_OUTPUT_RAW 1 Hz; FENCE_STATUS 1 Hz (only while a fence or limit is
+set; the loop also sends it at once when the breach state changes); HOME_POSITION 0.5 Hz. HEARTBEAT is not a stream:
 the loop sends it at 1 Hz whatever the rates. ``MAV_CMD_SET_MESSAGE_INTERVAL`` changes one message on
 one link (-1 disables, 0 restores the default); ``REQUEST_DATA_STREAM`` (ArduPilot's legacy groups,
 which MAVProxy sends) is mapped onto the same intervals by :data:`DATA_STREAM_GROUPS`. Messages that
@@ -37,6 +38,7 @@ from autopilot.model.frames import euler_from_quat, ned_from_geodetic
 
 if TYPE_CHECKING:
     from autopilot.flight.core import VehicleStatus
+    from autopilot.flight.geofence import FenceStatus
 
 m2 = mavlink2
 
@@ -100,6 +102,7 @@ STREAMS: tuple[StreamSpec, ...] = (
     StreamSpec(m2.MAVLINK_MSG_ID_BATTERY_STATUS, "BATTERY_STATUS", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, "SERVO_OUTPUT_RAW", 1.0),
+    StreamSpec(m2.MAVLINK_MSG_ID_FENCE_STATUS, "FENCE_STATUS", 1.0),
     StreamSpec(m2.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION", 2.0),
     StreamSpec(m2.MAVLINK_MSG_ID_SYSTEM_TIME, "SYSTEM_TIME", None),
 )
@@ -214,6 +217,10 @@ class Snapshot:
     errors_comm: int = 0
     drop_rate_comm_pct: float = 0.0
     load_pct: float = 0.0
+    fence: FenceStatus | None = None
+    """FENCE_STATUS and the SYS_STATUS geofence bits; None: no geofence stage."""
+    battery_charge_state: int = m2.MAV_BATTERY_CHARGE_STATE_UNDEFINED
+    """BATTERY_STATUS.charge_state (MAV_BATTERY_CHARGE_STATE: the failsafe's battery warning level)."""
 
 
 def _int(value: float, lo: int, hi: int, default: int = 0) -> int:
@@ -312,6 +319,7 @@ class MessageFactory:
             m2.MAVLINK_MSG_ID_BATTERY_STATUS: self.battery_status,
             m2.MAVLINK_MSG_ID_MISSION_CURRENT: self.mission_current,
             m2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self.servo_output_raw,
+            m2.MAVLINK_MSG_ID_FENCE_STATUS: self.fence_status,
             m2.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
             m2.MAVLINK_MSG_ID_SYSTEM_TIME: self.system_time,
             m2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _s: self.autopilot_version(),
@@ -357,8 +365,18 @@ class MessageFactory:
 
     def sys_status(self, snap: Snapshot) -> mavlink2.MAVLink_message:
         st = snap.status
-        health = _S.MAV_SYS_STATUS_GEOFENCE  # no fence, so none breached (MAVProxy reads a clear bit as a breach)
+        # MAV_SYS_STATUS_GEOFENCE: present with a fence or limit, enabled per DO_FENCE_ENABLE, healthy unless
+        # breached (MAVProxy's fence module reads a clear health bit as a breach, so it is set without a fence).
+        fence = snap.fence
+        present = SENSORS_PRESENT
+        health = _S.MAV_SYS_STATUS_GEOFENCE
         enabled = SENSORS_PRESENT & ~_CONTROL_BITS
+        if fence is not None and fence.present:
+            present |= _S.MAV_SYS_STATUS_GEOFENCE
+            if fence.enabled:
+                enabled |= _S.MAV_SYS_STATUS_GEOFENCE
+            if fence.breach_status:
+                health &= ~_S.MAV_SYS_STATUS_GEOFENCE
         if snap.sim_alive:
             health |= _IMU_BITS | _S.MAV_SYS_STATUS_SENSOR_BATTERY | _CONTROL_BITS
         voltage_mv, current_ca, remaining = 0, -1, -1
@@ -373,7 +391,7 @@ class MessageFactory:
             current_ca = _int(st.battery_current_a * 100.0, -1, 32767, default=-1)
             remaining = _int(st.battery_remaining_pct, -1, 100, default=-1)
         return self._mav.sys_status_encode(
-            SENSORS_PRESENT, enabled, health, _int(snap.load_pct * 10.0, 0, 1000), voltage_mv, current_ca,
+            present, enabled, health, _int(snap.load_pct * 10.0, 0, 1000), voltage_mv, current_ca,
             remaining, _int(snap.drop_rate_comm_pct * 100.0, 0, 10000), _int(snap.errors_comm, 0, 65535), 0, 0, 0, 0)
 
     def battery_status(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
@@ -385,7 +403,16 @@ class MessageFactory:
         return self._mav.battery_status_encode(
             0, m2.MAV_BATTERY_FUNCTION_ALL, m2.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
             _int(st.battery_current_a * 100.0, -1, 32767, default=-1), -1, -1,
-            _int(st.battery_remaining_pct, -1, 100, default=-1))
+            _int(st.battery_remaining_pct, -1, 100, default=-1), 0, snap.battery_charge_state)
+
+    def fence_status(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
+        """FENCE_STATUS (162): only while a fence or a GF_MAX_* limit is set (else None: not sent)."""
+        fence = snap.fence
+        if fence is None or not fence.present:
+            return None
+        return self._mav.fence_status_encode(fence.breach_status, _int(fence.breach_count, 0, 65535),
+                                             int(fence.breach_type), _int(fence.breach_time_ms, 0, 2**32 - 1),
+                                             m2.FENCE_MITIGATE_UNKNOWN)
 
     def gps_raw_int(self, snap: Snapshot) -> mavlink2.MAVLink_message | None:
         g = snap.gps
