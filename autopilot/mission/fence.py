@@ -62,6 +62,8 @@ __all__ = [
     "rally_from_items",
     "rally_to_items",
     "rtl_destination",
+    "validate_fence_item",
+    "validate_rally_item",
 ]
 
 PARAMS: tuple[ParamSpec, ...] = (
@@ -202,13 +204,29 @@ def _circle(item: MissionItem) -> FenceCircle:
     return FenceCircle(item.command == FenceCmd.CIRCLE_INCLUSION, item.lat_deg, item.lon_deg, r, _group(item))
 
 
+_FENCE_COMMANDS = (FenceCmd.RETURN_POINT, *_VERTEX, *_CIRCLE)
+
+
+def validate_fence_item(item: MissionItem) -> MissionItem:
+    """One fence item as it arrives (type, command, frame, coordinates); the list is checked whole later."""
+    _check_common(item, MissionType.FENCE, _FENCE_COMMANDS)
+    return item
+
+
+def validate_rally_item(item: MissionItem) -> MissionItem:
+    """One rally item as it arrives."""
+    _check_common(item, MissionType.RALLY, (FenceCmd.RALLY_POINT,))
+    if not math.isfinite(item.z):
+        raise _bad(MissionResult.INVALID_PARAM7, "z", item, f"rally point altitude {item.z!r} m")
+    return item
+
+
 def fence_from_items(items: Sequence[MissionItem]) -> GeoFence:
     """Validate a whole fence list and build the fence; raises MissionItemError naming the first bad item."""
-    allowed = (FenceCmd.RETURN_POINT, *_VERTEX, *_CIRCLE)
     for i, item in enumerate(items):
         if item.seq != i:
             raise _bad(MissionResult.INVALID_SEQUENCE, "seq", item, f"expected seq {i}")
-        _check_common(item, MissionType.FENCE, allowed)
+        validate_fence_item(item)
     polygons: list[FencePolygon] = []
     circles: list[FenceCircle] = []
     ret: GeoPoint | None = None
@@ -238,9 +256,7 @@ def rally_from_items(items: Sequence[MissionItem]) -> tuple[RallyPoint, ...]:
     for i, item in enumerate(items):
         if item.seq != i:
             raise _bad(MissionResult.INVALID_SEQUENCE, "seq", item, f"expected seq {i}")
-        _check_common(item, MissionType.RALLY, (FenceCmd.RALLY_POINT,))
-        if not math.isfinite(item.z):
-            raise _bad(MissionResult.INVALID_PARAM7, "z", item, f"rally point altitude {item.z!r} m")
+        validate_rally_item(item)
         points.append(RallyPoint(item.lat_deg, item.lon_deg, item.z, item.frame in RELATIVE_ALT_FRAMES))
     return tuple(points)
 
