@@ -95,6 +95,7 @@ class GeofenceStage:
         self._config = config or GeofenceConfig()
         self._fence = GeoFence()
         self._rally: tuple[RallyPoint, ...] = ()
+        self._rally_items: tuple[MissionItem, ...] = ()
         self._enabled = True
         self._local: LocalFence | None = None
         self._local_origin: GeoPoint | None = None
@@ -121,8 +122,15 @@ class GeofenceStage:
         self._local = None
         self._breached = False
 
-    def set_rally(self, points: Sequence[RallyPoint]) -> None:
+    @property
+    def rally_items(self) -> tuple[MissionItem, ...]:
+        """The rally list as uploaded (for downloads)."""
+        return self._rally_items
+
+    def set_rally(self, points: Sequence[RallyPoint], items: Sequence[MissionItem] = ()) -> None:
+        """Validated rally points (:func:`autopilot.mission.fence.rally_from_items`) and the items they came from."""
         self._rally = tuple(points)
+        self._rally_items = tuple(items)
 
     def enable(self, on: bool) -> None:
         """DO_FENCE_ENABLE."""
