@@ -56,9 +56,9 @@ EXIT_OK = 0
 EXIT_VEHICLE = 1
 EXIT_USAGE = 2
 WAIT_CONDITIONS = ("mission-complete", "landed", "disarmed")
-STATUS_MESSAGES = (33, 1, 147, 24, 245, 42, 242)
+STATUS_MESSAGES = (33, 1, 147, 24, 245, 42, 242, 162)
 """Requested once for `status` (GLOBAL_POSITION_INT, SYS_STATUS, BATTERY_STATUS, GPS_RAW_INT, EXTENDED_SYS_STATE,
-MISSION_CURRENT, HOME_POSITION) so the answer does not wait for the 1 Hz streams."""
+MISSION_CURRENT, HOME_POSITION, FENCE_STATUS) so the answer does not wait for the 1 Hz streams."""
 STATUS_COLLECT_S = 1.5
 
 

@@ -20,7 +20,7 @@ from rich.text import Text
 
 from groundstation.missionfile import MissionItem, command_name, frame_name
 from groundstation.paramfile import PARAM_TYPE_NAMES, ParamValue, format_value
-from groundstation.telemetry import AUTOPILOT_NAMES, MAV_TYPE_NAMES, VehicleSnapshot
+from groundstation.telemetry import AUTOPILOT_NAMES, MAV_STATE_NAMES, MAV_TYPE_NAMES, VehicleSnapshot
 
 PROGRESS_MIN_ITEMS = 10
 """Missions with at least this many items get a progress bar while they upload (on a terminal)."""
@@ -53,7 +53,8 @@ def status_rows(s: VehicleSnapshot) -> list[tuple[str, str]]:
         rows.append(("position", "-"))
     if s.battery is not None:
         b = s.battery
-        rows.append(("battery", f"{_fmt(b.voltage_v, ' V', 2)}, {_fmt(b.remaining_pct, ' %', 0)}"))
+        level = f", {b.charge_state_name}" if b.charge_state_name is not None else ""
+        rows.append(("battery", f"{_fmt(b.voltage_v, ' V', 2)}, {_fmt(b.remaining_pct, ' %', 0)}{level}"))
     else:
         rows.append(("battery", "-"))
     if s.gps is not None:
@@ -72,7 +73,25 @@ def status_rows(s: VehicleSnapshot) -> list[tuple[str, str]]:
         rows.append(("home", f"{s.home.lat_deg:.7f}, {s.home.lon_deg:.7f}, {s.home.alt_amsl_m:.1f} m AMSL"))
     if s.prearm_ok is not None:
         rows.append(("pre-arm checks", "ok" if s.prearm_ok else "NOT ok"))
+    rows.append(("fence", _fence_text(s)))
+    state = MAV_STATE_NAMES.get(s.system_status, str(s.system_status)) if s.system_status is not None else "-"
+    rows.append(("failsafe", f"{'ACTIVE' if s.system_status in (5, 6) else 'none'} (state {state})"
+                 + (f"; last: {s.failsafe_text}" if s.failsafe_text else "")))
     return rows
+
+
+def _fence_text(s: VehicleSnapshot) -> str:
+    f = s.fence
+    if f is None or not f.present:
+        return "none"
+    text = "enabled" if f.enabled else "disabled"
+    if f.breach_status:
+        text += f", BREACHED ({f.breach_name})"
+    elif not f.healthy:
+        text += ", BREACHED"
+    if f.breach_count:
+        text += f", {f.breach_count} breaches"
+    return text
 
 
 def status_table(s: VehicleSnapshot, title: str = "") -> Table:

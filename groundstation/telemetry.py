@@ -7,7 +7,9 @@ returns a frozen :class:`VehicleSnapshot` in SI units (MAVLink's degE7, mm, cm/s
   HEARTBEAT -> mode, armed; EXTENDED_SYS_STATE -> landed state; GLOBAL_POSITION_INT -> position, velocity
   (NED), heading; BATTERY_STATUS (else SYS_STATUS) -> battery; GPS_RAW_INT -> GPS; MISSION_CURRENT and
   MISSION_ITEM_REACHED -> mission progress; HOME_POSITION -> home; LOCAL_POSITION_NED and
-  POSITION_TARGET_LOCAL_NED -> local position and setpoint; STATUSTEXT -> the last messages.
+  POSITION_TARGET_LOCAL_NED -> local position and setpoint; STATUSTEXT -> the last messages (and the last
+  failsafe text); FENCE_STATUS and the SYS_STATUS geofence bits -> fence; BATTERY_STATUS charge_state -> the
+  battery warning level.
 
 Imports: the standard library and groundstation.modes only.
 """
@@ -32,6 +34,12 @@ MAV_TYPE_NAMES = {0: "GENERIC", 1: "FIXED_WING", 2: "QUADROTOR", 3: "COAXIAL", 4
 SEVERITY_NAMES = {0: "EMERGENCY", 1: "ALERT", 2: "CRITICAL", 3: "ERROR", 4: "WARNING", 5: "NOTICE", 6: "INFO",
                   7: "DEBUG"}
 MAV_SYS_STATUS_PREARM_CHECK = 0x10000000
+MAV_SYS_STATUS_GEOFENCE = 0x100000
+CHARGE_STATE_NAMES = {0: "UNDEFINED", 1: "OK", 2: "LOW", 3: "CRITICAL", 4: "EMERGENCY", 5: "FAILED", 6: "UNHEALTHY",
+                      7: "CHARGING"}
+FENCE_BREACH_NAMES = {0: "none", 1: "minimum altitude", 2: "maximum altitude", 3: "boundary"}
+MAV_STATE_NAMES = {0: "UNINIT", 1: "BOOT", 2: "CALIBRATING", 3: "STANDBY", 4: "ACTIVE", 5: "CRITICAL",
+                   6: "EMERGENCY", 7: "POWEROFF", 8: "FLIGHT_TERMINATION"}
 _UINT16_UNKNOWN = 65535
 
 
@@ -63,6 +71,28 @@ class Battery:
     remaining_pct: float | None
     current_a: float | None
     source: str
+    charge_state: int | None = None
+    """BATTERY_STATUS.charge_state (MAV_BATTERY_CHARGE_STATE); None from SYS_STATUS."""
+
+    @property
+    def charge_state_name(self) -> str | None:
+        return None if self.charge_state is None else CHARGE_STATE_NAMES.get(self.charge_state, str(self.charge_state))
+
+
+@dataclass(frozen=True)
+class Fence:
+    """SYS_STATUS geofence bits, and FENCE_STATUS when the vehicle sends it."""
+
+    present: bool
+    enabled: bool
+    healthy: bool
+    breach_status: int | None = None
+    breach_count: int | None = None
+    breach_type: int | None = None
+
+    @property
+    def breach_name(self) -> str:
+        return FENCE_BREACH_NAMES.get(self.breach_type or 0, str(self.breach_type))
 
 
 @dataclass(frozen=True)
@@ -142,6 +172,9 @@ class VehicleSnapshot:
     home: Home | None = None
     prearm_ok: bool | None = None
     status_texts: tuple[StatusText, ...] = ()
+    fence: Fence | None = None
+    failsafe_text: str | None = None
+    """The last STATUSTEXT that starts with "Failsafe" (the vehicle's failsafe actions say so)."""
 
     @property
     def landed_name(self) -> str | None:
@@ -222,19 +255,31 @@ class TelemetryTracker:
         voltage = volts if volts > 0 else None
         remaining = None if msg.battery_remaining < 0 else float(msg.battery_remaining)
         current = None if msg.current_battery < 0 else msg.current_battery / 100.0
-        return replace(s, battery=Battery(voltage, remaining, current, "BATTERY_STATUS"))
+        charge = getattr(msg, "charge_state", None)
+        return replace(s, battery=Battery(voltage, remaining, current, "BATTERY_STATUS",
+                                          int(charge) if charge is not None else None))
 
     def _sys_status(self, msg: Any, s: VehicleSnapshot) -> VehicleSnapshot:
         prearm = None
         if msg.onboard_control_sensors_present & MAV_SYS_STATUS_PREARM_CHECK:
             prearm = bool(msg.onboard_control_sensors_health & MAV_SYS_STATUS_PREARM_CHECK)
-        s = replace(s, prearm_ok=prearm)
+        present = bool(msg.onboard_control_sensors_present & MAV_SYS_STATUS_GEOFENCE)
+        old = s.fence
+        fence = Fence(present, bool(msg.onboard_control_sensors_enabled & MAV_SYS_STATUS_GEOFENCE),
+                      bool(msg.onboard_control_sensors_health & MAV_SYS_STATUS_GEOFENCE),
+                      *((old.breach_status, old.breach_count, old.breach_type) if old is not None else ()))
+        s = replace(s, prearm_ok=prearm, fence=fence)
         if s.battery is not None and s.battery.source == "BATTERY_STATUS":
             return s
         voltage = None if msg.voltage_battery in (0, _UINT16_UNKNOWN) else msg.voltage_battery / 1000.0
         remaining = None if msg.battery_remaining < 0 else float(msg.battery_remaining)
         current = None if msg.current_battery < 0 else msg.current_battery / 100.0
         return replace(s, battery=Battery(voltage, remaining, current, "SYS_STATUS"))
+
+    def _fence_status(self, msg: Any, s: VehicleSnapshot) -> VehicleSnapshot:
+        old = s.fence or Fence(True, True, msg.breach_status == 0)
+        return replace(s, fence=replace(old, breach_status=msg.breach_status, breach_count=msg.breach_count,
+                                        breach_type=msg.breach_type))
 
     def _gps_raw(self, msg: Any, s: VehicleSnapshot) -> VehicleSnapshot:
         sats = None if msg.satellites_visible == 255 else msg.satellites_visible
@@ -263,8 +308,10 @@ class TelemetryTracker:
 
     def _statustext(self, msg: Any, s: VehicleSnapshot) -> VehicleSnapshot:
         text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("ascii", "replace")
-        texts = (*s.status_texts, StatusText(msg.severity, text.rstrip("\0")))[-self.MAX_STATUS_TEXTS:]
-        return replace(s, status_texts=texts)
+        text = text.rstrip("\0")
+        texts = (*s.status_texts, StatusText(msg.severity, text))[-self.MAX_STATUS_TEXTS:]
+        failsafe = text if text.startswith("Failsafe") else s.failsafe_text
+        return replace(s, status_texts=texts, failsafe_text=failsafe)
 
     def reset_mission_progress(self) -> None:
         """Forget items reached (call before starting a mission)."""
@@ -278,6 +325,7 @@ class TelemetryTracker:
         "POSITION_TARGET_LOCAL_NED": _position_target,
         "BATTERY_STATUS": _battery_status,
         "SYS_STATUS": _sys_status,
+        "FENCE_STATUS": _fence_status,
         "GPS_RAW_INT": _gps_raw,
         "MISSION_CURRENT": _mission_current,
         "MISSION_ITEM_REACHED": _mission_item_reached,
@@ -305,11 +353,17 @@ def snapshot_dict(s: VehicleSnapshot) -> dict[str, Any]:
                     "last_reached": s.mission.last_reached, "reached": sorted(s.mission.reached)},
         "home": asdict(s.home) if s.home else None,
         "status_texts": [{"severity": t.severity_name, "text": t.text} for t in s.status_texts],
+        "system_status": MAV_STATE_NAMES.get(s.system_status, s.system_status) if s.system_status is not None
+        else None,
+        "fence": ({**asdict(s.fence), "breach": s.fence.breach_name} if s.fence else None),
+        "failsafe": s.failsafe_text,
     }
+    if s.battery is not None:
+        d["battery"]["charge_state"] = s.battery.charge_state_name
     if d["position"] is not None:
         d["position"]["vel_ned_m_s"] = list(s.position.vel_ned_m_s) if s.position else None
     return d
 
 
-__all__ = ["Battery", "Gps", "Home", "LocalPosition", "MissionProgress", "Position", "StatusText",
+__all__ = ["Battery", "Fence", "Gps", "Home", "LocalPosition", "MissionProgress", "Position", "StatusText",
            "TelemetryTracker", "VehicleSnapshot", "snapshot_dict"]

@@ -93,3 +93,26 @@ def test_snapshot_dict_is_json_ready() -> None:
     d = snapshot_dict(t.snapshot(2.0))
     assert d["mode"] == "READY" and d["armed"] is False and d["status_texts"][0]["severity"] == "WARNING"
     json.dumps(d)
+
+
+def test_fence_battery_level_and_failsafe_text() -> None:
+    from groundstation.display import status_rows
+
+    gf = mavlink2.MAV_SYS_STATUS_GEOFENCE
+    t = TelemetryTracker(sysid=1)
+    t.update(wire("sys_status", gf, gf, 0, 0, 7400, 100, 40, 0, 0, 0, 0, 0, 0), now_s=1.0)
+    t.update(wire("fence_status", 1, 2, mavlink2.FENCE_BREACH_BOUNDARY, 12345, 0), now_s=1.0)
+    t.update(wire("battery_status", 0, 0, 1, 32767, [7400] + [65535] * 9, 100, -1, -1, 6, 0,
+                  mavlink2.MAV_BATTERY_CHARGE_STATE_CRITICAL), now_s=1.0)
+    t.update(wire("statustext", 2, b"Failsafe: Battery critical: switching to RTL"), now_s=1.0)
+    s = t.snapshot()
+    assert s.fence is not None and (s.fence.present, s.fence.enabled, s.fence.healthy) == (True, True, False)
+    assert (s.fence.breach_status, s.fence.breach_count, s.fence.breach_name) == (1, 2, "boundary")
+    assert s.battery is not None and s.battery.charge_state_name == "CRITICAL"
+    assert s.failsafe_text == "Failsafe: Battery critical: switching to RTL"
+    rows = dict(status_rows(s))
+    assert rows["fence"] == "enabled, BREACHED (boundary), 2 breaches"
+    assert rows["battery"].endswith("CRITICAL")
+    assert "Battery critical" in rows["failsafe"]
+    d = snapshot_dict(s)
+    assert d["fence"]["breach"] == "boundary" and d["battery"]["charge_state"] == "CRITICAL"
