@@ -18,9 +18,10 @@ So the figures say how long the flight has drawn at what load, not what a real p
 
 To exercise the battery failsafes in SITL (PX4#4428: they cannot be with defaults), three testing parameters
 in the spirit of PX4's simulator battery (``SIM_BAT_DRAIN``, ``SIM_BAT_MIN_PCT``,
-``docs/en/simulation/failsafes.md``): ``SIM_BAT_START`` is the charge at power-on (%), ``SIM_BAT_DRAIN``
-multiplies the energy drawn (a drain factor; PX4's is a time to empty), ``SIM_BAT_MIN_PCT`` is a floor the
-charge does not go below. Changed in flight, they apply at once (the charge jumps to what they give).
+``docs/en/simulation/failsafes.md``): ``SIM_BAT_START`` is the charge at power-on (%; changed in flight, the
+charge jumps by the difference), ``SIM_BAT_DRAIN`` multiplies the energy drawn from then on (a drain factor;
+PX4's is a time to empty), ``SIM_BAT_MIN_PCT`` is a floor the charge does not go below. ``energy_used_j``
+stays the model's estimate, unscaled.
 """
 
 from __future__ import annotations
@@ -65,6 +66,8 @@ class BatteryModel:
         self._params = params
         self._version = -1
         self._energy_used_j = 0.0
+        self._drained_j = 0.0
+        """Energy taken from the charge: the estimate times SIM_BAT_DRAIN at the time it was drawn."""
         self._power_w = 0.0
         self._last: BatteryEstimate | None = None
         self._sync()
@@ -89,6 +92,7 @@ class BatteryModel:
     def reset(self) -> None:
         """A fresh battery (after a simulator reset)."""
         self._energy_used_j = 0.0
+        self._drained_j = 0.0
         self._power_w = 0.0
         self._last = self._estimate(0.0)
 
@@ -111,6 +115,7 @@ class BatteryModel:
         power = self.power_w(thrusts_n)
         if dt_s > 0.0:
             self._energy_used_j += power * dt_s
+            self._drained_j += self._drain * power * dt_s
         self._power_w = power
         self._last = None
 
@@ -120,7 +125,7 @@ class BatteryModel:
         return self.estimate
 
     def _estimate(self, power_w: float) -> BatteryEstimate:
-        frac = max(self._min_frac, 0.0, self._start_frac - self._drain * self._energy_used_j / self._capacity_j)
+        frac = max(self._min_frac, 0.0, self._start_frac - self._drained_j / self._capacity_j)
         voltage = self._cells * (self._v_empty + (self._v_full - self._v_empty) * frac)
         return BatteryEstimate(voltage, power_w / voltage if voltage > 0.0 else 0.0, 100.0 * frac, self._energy_used_j)
 

@@ -37,6 +37,18 @@ def test_start_charge_and_floor() -> None:
     assert drained_pct({"SIM_BAT_DRAIN": 1000.0}) == 0.0
 
 
+def test_drain_factor_changed_in_flight_applies_from_then_on() -> None:
+    store = make_param_store()
+    model = BatteryModel(store)
+    model.integrate(HOVER_N, 10.0)
+    before = model.estimate.remaining_pct
+    store.set("SIM_BAT_DRAIN", 10.0)
+    model.integrate(HOVER_N, 0.0)
+    assert model.estimate.remaining_pct == pytest.approx(before)
+    model.integrate(HOVER_N, 1.0)
+    assert 100.0 - model.estimate.remaining_pct == pytest.approx((100.0 - before) * 2.0, rel=1e-6)
+
+
 def test_start_charge_changed_in_flight_applies_at_once() -> None:
     store = make_param_store()
     model = BatteryModel(store)
