@@ -342,8 +342,9 @@ def cmd_status(cli: Cli) -> int:
         client.request_message(message_id)
 
     def complete(s: VehicleSnapshot) -> bool:
+        fence_known = s.fence is not None and (not s.fence.present or s.fence.breach_status is not None)
         return (s.position is not None and s.battery is not None and s.gps is not None and s.landed_state is not None
-                and s.mission.seq is not None and s.home is not None)
+                and s.mission.seq is not None and s.home is not None and fence_known)
 
     client.wait_until(complete, STATUS_COLLECT_S)
     snap = client.snapshot
