@@ -294,6 +294,7 @@ class FailsafeMachine:
         self._effective_cause: Condition | None = None
         self._effective_delayed = FailsafeAction.NONE
         self._last_present: set[Condition] = set()
+        self._idle: FailsafeOutput | None = None
 
     @property
     def config(self) -> FailsafeConfig:
@@ -303,6 +304,7 @@ class FailsafeMachine:
         """New parameters; the running delay is clipped to the new COM_FAIL_ACT_T."""
         self._config = config
         self._delay_left_s = min(self._delay_left_s, config.delay_s)
+        self._idle = None
 
     def reset(self) -> None:
         """Forget everything (simulator reset)."""
@@ -314,11 +316,16 @@ class FailsafeMachine:
         self._effective_cause = None
         self._effective_delayed = FailsafeAction.NONE
         self._last_present = set()
+        self._idle = None
 
     def update(self, inputs: FailsafeInputs, t_s: float) -> FailsafeOutput:
         """Advance to time ``t_s`` (seconds, the flight clock) with this update's inputs."""
         dt_s = 0.0 if self._last_t_s is None else max(0.0, t_s - self._last_t_s)
         self._last_t_s = t_s
+        if self._idle is not None and self._nothing_to_do(inputs):
+            # the hot path (every frame of a normal flight): no condition, none before, nothing pending
+            self._delay_left_s = min(self._config.delay_s, self._delay_left_s + 0.25 * dt_s)
+            return self._idle
         events: list[FailsafeEvent] = []
         present = self._conditions(inputs, events)
         if not inputs.armed:
@@ -332,6 +339,25 @@ class FailsafeMachine:
                 self._user_takeover(events)
         selected = self._select()
         return self._arbitrate(inputs, selected, dt_s, present, events)
+
+    def _nothing_to_do(self, inp: FailsafeInputs) -> bool:
+        """True when this update cannot change anything: no condition now and none in the last update."""
+        cfg = self._config
+        soc = inp.battery_remaining
+        return (soc is not None and soc >= cfg.battery_low
+                and (inp.gcs_quiet_s is None or inp.gcs_quiet_s <= cfg.gcs_loss_s)
+                and inp.sim_quiet_s <= cfg.sim_link_s and inp.fence_breach is Breach.NONE
+                and inp.pos_horiz_valid and inp.pos_horiz_accuracy_m <= cfg.pos_eph_m * POS_LOST_FACTOR
+                and (inp.offboard_quiet_s is None or inp.offboard_quiet_s <= cfg.offboard_loss_s
+                     or inp.user_mode is not FlightMode.OFFBOARD))
+
+    def _note_idle(self, out: FailsafeOutput) -> None:
+        """Keep ``out`` as the answer of the hot path when it says that nothing is going on."""
+        mon = self._mon
+        idle = (not self._entries and out.action is FailsafeAction.NONE and not out.events and not out.active
+                and not mon.gcs_lost and not mon.sim_stalled and not mon.pos_lost and not mon.present
+                and mon.battery is BatteryWarning.OK)
+        self._idle = out if idle else None
 
     # ---- conditions -------------------------------------------------------------------------------
     def _conditions(self, inp: FailsafeInputs, events: list[FailsafeEvent]) -> dict[Condition, FailsafeAction]:
@@ -508,12 +534,14 @@ class FailsafeMachine:
         self._effective = action
         self._effective_cause = cause
         self._effective_delayed = delayed
-        return FailsafeOutput(
+        out = FailsafeOutput(
             action=action, command=command, resume_user_mode=resume, cause=cause, delayed_action=delayed,
             delay_left_s=self._delay_left_s if delayed is not FailsafeAction.NONE else 0.0,
             events=tuple(events), heartbeat_now=changed, battery_warning=self._mon.battery,
             active=tuple(c for c in _CONDITIONS if c in present) if present else (),
         )
+        self._note_idle(out)
+        return out
 
     def _action_text(self, action: FailsafeAction, cause: Condition | None,
                      delayed: FailsafeAction) -> FailsafeEvent:

@@ -357,3 +357,27 @@ def test_no_flapping_over_600_s_with_a_steady_link_and_battery() -> None:
     f.run(600.0, lambda t: replace(FLYING, gcs_quiet_s=(t % 1.0), battery_remaining=0.9 - 0.001 * t))
     assert f.commands() == [] and f.heartbeats() == 0
     assert f.texts() == []
+
+
+def test_the_hot_path_gives_what_the_full_update_gives() -> None:
+    # GIVEN seeded random flights where conditions come and go, and a twin machine that never takes the hot path
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    fast, full = FailsafeMachine(CFG), FailsafeMachine(CFG)
+    t = 0.0
+    hot = 0
+    inp = FLYING
+    for _ in range(20_000):
+        t += DT
+        if rng.random() < 0.01:   # piecewise-constant inputs: conditions last about a second
+            inp = replace(FLYING, gcs_quiet_s=float(rng.choice([0.5, 0.5, 0.5, 6.0])),
+                          battery_remaining=float(rng.choice([0.9, 0.9, 0.9, 0.1])),
+                          fence_breach=Breach.BOUNDARY if rng.random() < 0.2 else Breach.NONE,
+                          user_mode_change=bool(rng.random() < 0.2), armed=bool(rng.random() < 0.9))
+        full._idle = None
+        hot += fast._idle is not None and fast._nothing_to_do(inp)
+        a, b = fast.update(inp, t), full.update(inp, t)
+        assert (a.action, a.command, a.events, a.battery_warning, a.active) == \
+            (b.action, b.command, b.events, b.battery_warning, b.active)
+    assert hot > 1000   # the hot path was taken
