@@ -49,6 +49,7 @@ from enum import Enum, IntEnum
 from autopilot.flight.modes import FlightMode, MavSeverity
 from autopilot.mission.fence import Breach
 from autopilot.model.params import ParamSpec, ParamStore
+from autopilot.model.types import fast_init
 
 __all__ = [
     "PARAMS",
@@ -197,6 +198,7 @@ class FailsafeConfig:
         )
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class FailsafeInputs:
     """What the machine looks at, once per update (the commander fills it; the shell measures link times)."""

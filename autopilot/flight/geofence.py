@@ -150,7 +150,7 @@ class GeofenceStage:
     def _local_fence(self, origin: GeoPoint) -> LocalFence | None:
         if self._fence.empty:
             return None
-        if self._local is None or self._local_origin != origin:
+        if self._local is None or (self._local_origin is not origin and self._local_origin != origin):
             self._local = self._fence.local(origin)
             self._local_origin = origin
         return self._local

@@ -31,6 +31,7 @@ from autopilot.flight.modes import FlightMode
 from autopilot.mission.items import MissionItem
 from autopilot.model.frames import GeoPoint
 from autopilot.model.params import ParamStore
+from autopilot.model.types import fast_init
 
 Vec3 = tuple[float, float, float]
 
@@ -44,6 +45,7 @@ class LinkTimes:
     sim_quiet_s: float = 0.0
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class SafetyInputs:
     """What the commander knows this frame."""

@@ -40,6 +40,9 @@ from _mav_client import (
     upload,
     waypoint,
 )
+from failsafe_helpers import circle, rally_point, same
+from failsafe_helpers import download as download_list
+from failsafe_helpers import upload as upload_list
 from pymavlink.dialects.v20 import common as m2
 from stack import GcsClient, Stack, armed
 
@@ -291,18 +294,25 @@ def test_too_many_items_no_space_and_old_mission_kept(gcs: GcsClient) -> None:
     assert_same_mission(old, download_items(gcs))
 
 
-def test_fence_and_rally_plans_unsupported(gcs: GcsClient) -> None:
+def test_fence_and_rally_lists_are_stored_apart_from_the_mission(gcs: GcsClient) -> None:
     old = old_mission()
     install(gcs, old)
-    for mission_type in (m2.MAV_MISSION_TYPE_FENCE, m2.MAV_MISSION_TYPE_RALLY):
+    lists = {m2.MAV_MISSION_TYPE_FENCE: [circle(0.0, 0.0, 500.0), circle(10.0, 10.0, 5.0, inclusion=False)],
+             m2.MAV_MISSION_TYPE_RALLY: [rally_point(20.0, 0.0, 10.0), rally_point(0.0, 20.0, 12.0)]}
+    for mission_type, items in lists.items():
         assert download_count(gcs, mission_type) == 0
-        gcs.mav.mission_count_send(gcs.target_system, 1, 2, mission_type)
-        ack = gcs.recv(UPLOAD_REPLIES, 2.0)
-        assert ack is not None and ack.get_type() == "MISSION_ACK", f"{ack}"
-        expect_to_us(gcs, ack)
-        assert (ack.type, ack.mission_type) == (m2.MAV_MISSION_UNSUPPORTED, mission_type)
-    assert mission_msgs(gcs, QUIET_S) == []
+        assert upload_list(gcs, items, mission_type) == ACCEPTED
+        assert same(download_list(gcs, mission_type), items)
     assert_same_mission(old, download_items(gcs))
+    for mission_type in lists:   # MISSION_CLEAR_ALL per type; the mission stays
+        gcs.mav.mission_clear_all_send(gcs.target_system, 1, mission_type)
+        ack = gcs.recv("MISSION_ACK", 2.0, cond=lambda m, t=mission_type: m.mission_type == t)
+        assert ack is not None and ack.type == ACCEPTED
+        assert download_count(gcs, mission_type) == 0
+    assert_same_mission(old, download_items(gcs))
+    gcs.mav.mission_count_send(gcs.target_system, 1, 2, 3)   # a list type MAVLink does not define
+    ack = gcs.recv(UPLOAD_REPLIES, 2.0)
+    assert ack is not None and ack.get_type() == "MISSION_ACK" and ack.type == m2.MAV_MISSION_UNSUPPORTED
 
 
 # ------------------------------------------------------------------------------ repeats, lost final ACK
