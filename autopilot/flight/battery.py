@@ -44,10 +44,13 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("BAT_PROP_DIAM", 0.0635, 0.01, 2.0, "m", "Propeller diameter for the momentum-theory power (2.5 in)"),
     ParamSpec("BAT_EFF", 0.5, 0.05, 1.0, "", "Figure of merit times motor and ESC efficiency (power estimate)"),
     ParamSpec("BAT_AVIONICS_W", 1.0, 0.0, 100.0, "W", "Electrical power of the electronics while powered"),
+)
+SIM_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("SIM_BAT_START", 100.0, 0.0, 100.0, "%", "Testing: state of charge at power-on"),
     ParamSpec("SIM_BAT_DRAIN", 1.0, 0.0, 1000.0, "", "Testing: factor on the energy drawn (0: never drains)"),
     ParamSpec("SIM_BAT_MIN_PCT", 0.0, 0.0, 100.0, "%", "Testing: the charge never drops below this"),
 )
+"""The testing parameters (added at the end of the parameter table: the indices of the others stay)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,8 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.flight.battery` (BAT_*),
 - :mod:`autopilot.estimation.base` (EST_SOURCE),
 - :mod:`autopilot.flight.failsafe` (COM_FAIL_ACT_T, COM_LOW_BAT_ACT, BAT_*_THR, GF_*, COM_POS_FS_*, COM_SIMLNK_*),
-- :mod:`autopilot.mission.fence` (RTL_TYPE).
+- :mod:`autopilot.mission.fence` (RTL_TYPE),
+- :mod:`autopilot.flight.battery` again (its testing parameters SIM_BAT_*).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -29,7 +30,7 @@ from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
-    + estimation.PARAMS + failsafe.PARAMS + fence.PARAMS
+    + estimation.PARAMS + failsafe.PARAMS + fence.PARAMS + battery.SIM_PARAMS
 )
 
 
