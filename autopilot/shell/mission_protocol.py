@@ -25,12 +25,20 @@ Upload (GCS -> vehicle):
   - MISSION_ACK with an error type from the uploader cancels the upload (old mission kept), no reply.
   - MISSION_COUNT from another peer while an upload runs -> MISSION_ACK DENIED to it.
   - MISSION_COUNT 0 clears the mission (``on_clear()``) and is ACKed ACCEPTED.
-  - count > ``max_items`` -> NO_SPACE; FENCE/RALLY (or any non-MISSION type) uploads -> UNSUPPORTED.
+  - count > ``max_items`` -> NO_SPACE; a list type the vehicle does not store -> UNSUPPORTED.
   - MISSION_WRITE_PARTIAL_LIST (MAVProxy ``wp update``) -> UNSUPPORTED: only whole, atomic uploads.
   A peer is identified by ``(peer, sysid, compid)``: several ground stations on one link stay apart.
 
+List types (``mission_type``): MISSION always; FENCE and RALLY when the shell passes their
+:class:`ListHandlers` (``lists=``), each list stored apart (MAVLink mission protocol, DG services/mission.md).
+Every rule above holds per type: the upload's MISSION_REQUEST_INT and MISSION_ACK carry its type; each item
+is checked by the type's ``validate_item`` and the whole list by its ``on_replaced`` (which may raise
+MissionItemError: an invalid list keeps the old one); downloads and MISSION_CLEAR_ALL are per type, and
+MISSION_CLEAR_ALL of type ALL clears every list. :attr:`MissionProtocol.stored_types` says which types are
+stored (AUTOPILOT_VERSION's MISSION_FENCE / MISSION_RALLY capability bits follow it).
+
 Download (vehicle -> GCS), stateless per request (MAVProxy asks for several seqs at once):
-  - MISSION_REQUEST_LIST -> MISSION_COUNT(len(mission)) to the requester; for FENCE/RALLY: count 0.
+  - MISSION_REQUEST_LIST -> MISSION_COUNT(len(list)) to the requester; a type not stored: count 0.
   - MISSION_REQUEST_INT(seq) -> MISSION_ITEM_INT; legacy MISSION_REQUEST(seq) -> MISSION_ITEM (float
     degrees for global frames); seq >= count -> MISSION_ACK INVALID_SEQUENCE.
   - Items go back exactly as uploaded: frame, command, params, x, y, z, autocontinue and also the
@@ -38,7 +46,8 @@ Download (vehicle -> GCS), stateless per request (MAVProxy asks for several seqs
   - The GCS's final MISSION_ACK is ignored.
 
 Clear and set current:
-  - MISSION_CLEAR_ALL (MISSION or ALL) -> ``on_clear()`` and MISSION_ACK ACCEPTED; FENCE/RALLY -> UNSUPPORTED.
+  - MISSION_CLEAR_ALL (a stored type, or ALL) -> that list's ``on_clear()`` and MISSION_ACK ACCEPTED; a type
+    not stored -> UNSUPPORTED.
   - MISSION_SET_CURRENT(seq) -> ``on_set_current(seq)``; on success MISSION_CURRENT is broadcast, built by
     the ``mission_current`` callback (the shell fills seq, total, mission_state, mission_mode from the
     core's status); on failure a STATUSTEXT goes to the requester. (The command form,
@@ -52,7 +61,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Final, Protocol
 
@@ -134,6 +143,18 @@ def is_for_us(msg: Any, sysid: int, compid: int) -> bool:
 _Owner = tuple[Hashable, int, int]
 
 
+@dataclass(frozen=True, slots=True)
+class ListHandlers:
+    """How one list type is checked, installed, read and cleared (the mission's come from the constructor)."""
+
+    validate_item: Callable[[MissionItem], object]
+    """Checks one item as it arrives; raises MissionItemError (its result is sent, the upload ends)."""
+    on_replaced: Callable[[list[MissionItem]], None]
+    """Installs a complete upload; may raise MissionItemError to refuse the whole list (old list kept)."""
+    get_items: Callable[[], Sequence[MissionItem]]
+    on_clear: Callable[[], None]
+
+
 @dataclass(slots=True)
 class _Upload:
     owner: _Owner
@@ -141,6 +162,7 @@ class _Upload:
     last_request_s: float
     items: list[MissionItem] = field(default_factory=list)
     retries: int = 0
+    mission_type: int = MissionType.MISSION
 
     @property
     def expected_seq(self) -> int:
@@ -151,6 +173,7 @@ class _Upload:
 class _Completed:
     owner: _Owner
     last_item: MissionItem
+    mission_type: int = MissionType.MISSION
 
 
 class MissionProtocol:
@@ -192,6 +215,7 @@ class MissionProtocol:
         on_set_current: Callable[[int], bool | SetCurrentVerdict],
         *,
         mission_current: Callable[[], mavlink2.MAVLink_message] | None = None,
+        lists: Mapping[int, ListHandlers] | None = None,
         mav: mavlink2.MAVLink | None = None,
         item_timeout_s: float = DEFAULT_ITEM_TIMEOUT_S,
         max_retries: int = DEFAULT_MAX_RETRIES,
@@ -206,9 +230,13 @@ class MissionProtocol:
             raise ValueError(f"max_items must be in 1..65535 (uint16 seq), got {max_items!r}")
         self.sysid = sysid
         self.compid = compid
-        self._on_mission_replaced = on_mission_replaced
         self._get_mission = get_mission
-        self._on_clear = on_clear
+        self._lists: dict[int, ListHandlers] = {
+            int(MissionType.MISSION): ListHandlers(validate_item, on_mission_replaced, get_mission, on_clear)}
+        for mission_type, handlers in (lists or {}).items():
+            if mission_type not in (MissionType.FENCE, MissionType.RALLY):
+                raise ValueError(f"lists: mission_type {mission_type} is not FENCE (1) or RALLY (2)")
+            self._lists[int(mission_type)] = handlers
         self._on_set_current = on_set_current
         self._mission_current = mission_current
         self._mav = mav if mav is not None else make_mav(sysid, compid)
@@ -235,6 +263,11 @@ class MissionProtocol:
     @property
     def upload_in_progress(self) -> bool:
         return self._upload is not None
+
+    @property
+    def stored_types(self) -> frozenset[int]:
+        """The list types this vehicle stores (MISSION, and FENCE/RALLY when given)."""
+        return frozenset(self._lists)
 
     def handle(self, msg: Any, peer: Hashable, now_s: float) -> Outgoing:
         """Act on one decoded message from ``peer`` at wall-clock ``now_s``; return what to send."""
@@ -277,32 +310,35 @@ class MissionProtocol:
             up.owner, up.expected_seq, up.count, up.retries,
         )
         return [
-            self._ack(up.owner, MissionResult.OPERATION_CANCELLED),
-            self._text(up.owner, MAV_SEVERITY_WARNING, f"Mission upload timed out at item {up.expected_seq}"),
+            self._ack(up.owner, MissionResult.OPERATION_CANCELLED, up.mission_type),
+            self._text(up.owner, MAV_SEVERITY_WARNING,
+                       f"{_list_name(up.mission_type)} upload timed out at item {up.expected_seq}"),
         ]
 
     def _handle_count(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
         mission_type = int(getattr(msg, "mission_type", 0))
         count = int(msg.count)
-        if mission_type != MissionType.MISSION:
+        handlers = self._lists.get(mission_type)
+        if handlers is None:
             return [self._ack(owner, MissionResult.UNSUPPORTED, mission_type)]
         up = self._upload
         if up is not None and up.owner != owner:
             log.info("mission upload from %s denied: upload from %s in progress", owner, up.owner)
-            return [self._ack(owner, MissionResult.DENIED)]
+            return [self._ack(owner, MissionResult.DENIED, mission_type)]
         self._upload = None
         if count > self.max_items:
             return [
-                self._ack(owner, MissionResult.NO_SPACE),
-                self._text(owner, MAV_SEVERITY_WARNING, f"Mission of {count} items: max {self.max_items}"),
+                self._ack(owner, MissionResult.NO_SPACE, mission_type),
+                self._text(owner, MAV_SEVERITY_WARNING,
+                           f"{_list_name(mission_type)} of {count} items: max {self.max_items}"),
             ]
         if count == 0:
             self._completed = None
-            self._on_clear()
-            log.info("mission cleared by an upload of 0 items from %s", owner)
-            return [self._ack(owner, MissionResult.ACCEPTED)]
+            handlers.on_clear()
+            log.info("%s cleared by an upload of 0 items from %s", _list_name(mission_type).lower(), owner)
+            return [self._ack(owner, MissionResult.ACCEPTED, mission_type)]
         self._completed = None
-        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s)
+        self._upload = _Upload(owner=owner, count=count, last_request_s=now_s, mission_type=mission_type)
         return [self._request(self._upload, now_s)]
 
     def _handle_item(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -314,12 +350,10 @@ class MissionProtocol:
             if now_s - up.last_request_s >= self.rerequest_holdoff_s:
                 return [self._request(up, now_s)]
             return []
+        handlers = self._lists[up.mission_type]
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
-            validate_item(item)
+            item = _item_of(msg)
+            handlers.validate_item(item)
         except MissionItemError as e:
             return self._reject(up, e)
         up.items.append(item)
@@ -330,35 +364,34 @@ class MissionProtocol:
         self._upload = None
         items = list(up.items)
         try:
-            self._on_mission_replaced(items)
+            handlers.on_replaced(items)
         except MissionItemError as e:
             return self._reject(up, e)
-        self._completed = _Completed(owner=owner, last_item=item)
-        log.info("mission of %d items uploaded by %s", len(items), owner)
-        return [self._ack(owner, MissionResult.ACCEPTED)]
+        self._completed = _Completed(owner=owner, last_item=item, mission_type=up.mission_type)
+        log.info("%s of %d items uploaded by %s", _list_name(up.mission_type).lower(), len(items), owner)
+        return [self._ack(owner, MissionResult.ACCEPTED, up.mission_type)]
 
     def _maybe_reack(self, msg: Any, owner: _Owner) -> Outgoing:
         """The final item again after completion (our ACCEPTED was lost): ACK again; other strays: ignore."""
         done = self._completed
-        if done is None or done.owner != owner or int(msg.seq) != done.last_item.seq:
+        if (done is None or done.owner != owner or int(msg.seq) != done.last_item.seq
+                or int(getattr(msg, "mission_type", 0)) != done.mission_type):
             return []
         try:
-            if msg.get_type() == "MISSION_ITEM":
-                item = MissionItem.from_float_message(msg)
-            else:
-                item = MissionItem.from_int_message(msg)
+            item = _item_of(msg)
         except MissionItemError:
             return []
         if not _same_item(item, done.last_item):
             return []
-        return [self._ack(owner, MissionResult.ACCEPTED)]
+        return [self._ack(owner, MissionResult.ACCEPTED, done.mission_type)]
 
     def _reject(self, up: _Upload, e: MissionItemError) -> Outgoing:
         self._upload = None
-        log.warning("mission upload from %s rejected (%s): %s", up.owner, e.result.name, e)
+        name = _list_name(up.mission_type)
+        log.warning("%s upload from %s rejected (%s): %s", name.lower(), up.owner, e.result.name, e)
         return [
-            self._ack(up.owner, e.result),
-            self._text(up.owner, MAV_SEVERITY_WARNING, f"Mission rejected: {e.result.name} {e.message}"),
+            self._ack(up.owner, e.result, up.mission_type),
+            self._text(up.owner, MAV_SEVERITY_WARNING, f"{name} rejected: {e.result.name} {e.message}"),
         ]
 
     def _handle_partial_write(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -371,7 +404,8 @@ class MissionProtocol:
 
     def _handle_ack(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
         up = self._upload
-        if up is not None and up.owner == owner and int(msg.type) != MissionResult.ACCEPTED:
+        if (up is not None and up.owner == owner and int(msg.type) != MissionResult.ACCEPTED
+                and int(getattr(msg, "mission_type", 0)) == up.mission_type):
             self._upload = None
             log.info("mission upload cancelled by %s (MISSION_ACK %d): old mission kept", owner, int(msg.type))
         return []
@@ -379,34 +413,34 @@ class MissionProtocol:
     # ------------------------------------------------------------------ download
     def _handle_request_list(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
         mission_type = int(getattr(msg, "mission_type", 0))
-        count = len(self._get_mission()) if mission_type == MissionType.MISSION else 0
+        handlers = self._lists.get(mission_type)
+        count = len(handlers.get_items()) if handlers is not None else 0
         return [(owner[0], self._mav.mission_count_encode(owner[1], owner[2], count, mission_type))]
 
     def _handle_request(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
         mission_type = int(getattr(msg, "mission_type", 0))
         seq = int(msg.seq)
-        mission = self._get_mission() if mission_type == MissionType.MISSION else ()
+        handlers = self._lists.get(mission_type)
+        mission = handlers.get_items() if handlers is not None else ()
         if not 0 <= seq < len(mission):
             return [self._ack(owner, MissionResult.INVALID_SEQUENCE, mission_type)]
-        item = mission[seq]
-        if msg.get_type() == "MISSION_REQUEST":
-            fields = item.float_fields()
-            fields["seq"] = seq
-            reply = self._mav.mission_item_encode(owner[1], owner[2], **fields)
-        else:
-            fields = item.int_fields()
-            fields["seq"] = seq
-            reply = self._mav.mission_item_int_encode(owner[1], owner[2], **fields)
-        return [(owner[0], reply)]
+        legacy = msg.get_type() == "MISSION_REQUEST"
+        return [(owner[0], _item_reply(self._mav, owner, mission[seq], seq, legacy))]
 
     # ------------------------------------------------------------------ clear / set current
     def _handle_clear_all(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
         mission_type = int(getattr(msg, "mission_type", 0))
-        if mission_type not in (MissionType.MISSION, MissionType.ALL):
+        if mission_type == MissionType.ALL:
+            cleared = list(self._lists.values())
+        elif mission_type in self._lists:
+            cleared = [self._lists[mission_type]]
+        else:
             return [self._ack(owner, MissionResult.UNSUPPORTED, mission_type)]
         self._completed = None
-        self._on_clear()
-        log.info("mission cleared by %s", owner)
+        for handlers in cleared:
+            handlers.on_clear()
+        log.info("%s cleared by %s", "every list" if mission_type == MissionType.ALL
+                 else _list_name(mission_type).lower(), owner)
         return [self._ack(owner, MissionResult.ACCEPTED, mission_type)]
 
     def _handle_set_current(self, msg: Any, owner: _Owner, now_s: float) -> Outgoing:
@@ -431,7 +465,7 @@ class MissionProtocol:
     def _request(self, up: _Upload, now_s: float) -> tuple[Hashable, mavlink2.MAVLink_message]:
         up.last_request_s = now_s
         peer, sysid, compid = up.owner
-        return (peer, self._mav.mission_request_int_encode(sysid, compid, up.expected_seq, MissionType.MISSION))
+        return (peer, self._mav.mission_request_int_encode(sysid, compid, up.expected_seq, up.mission_type))
 
     def _ack(
         self, owner: _Owner, result: int, mission_type: int = MissionType.MISSION
@@ -441,6 +475,31 @@ class MissionProtocol:
 
     def _text(self, owner: _Owner, severity: int, text: str) -> tuple[Hashable, mavlink2.MAVLink_message]:
         return (owner[0], statustext(self._mav, severity, text))
+
+
+_LIST_NAMES: Final = {int(MissionType.MISSION): "Mission", int(MissionType.FENCE): "Fence",
+                      int(MissionType.RALLY): "Rally"}
+
+
+def _list_name(mission_type: int) -> str:
+    return _LIST_NAMES.get(int(mission_type), f"List type {mission_type}")
+
+
+def _item_of(msg: Any) -> MissionItem:
+    """The item of a MISSION_ITEM_INT, or of a legacy MISSION_ITEM (float degrees); MissionItemError if bad."""
+    if msg.get_type() == "MISSION_ITEM":
+        return MissionItem.from_float_message(msg)
+    return MissionItem.from_int_message(msg)
+
+
+def _item_reply(mav: mavlink2.MAVLink, owner: _Owner, item: MissionItem, seq: int,
+                legacy: bool) -> mavlink2.MAVLink_message:
+    """The item sent back on a download: MISSION_ITEM_INT, or MISSION_ITEM (float degrees) to a legacy request."""
+    fields = item.float_fields() if legacy else item.int_fields()
+    fields["seq"] = seq
+    if legacy:
+        return mav.mission_item_encode(owner[1], owner[2], **fields)
+    return mav.mission_item_int_encode(owner[1], owner[2], **fields)
 
 
 def _same_item(a: MissionItem, b: MissionItem) -> bool:
