@@ -164,8 +164,16 @@ class SetParam:
     source: CommandSource = _GCS
 
 
+@dataclass(frozen=True, slots=True)
+class EnableGeofence:
+    """MAV_CMD_DO_FENCE_ENABLE: ``enabled`` False disables the geofence (no breach is reported or acted on)."""
+
+    enabled: bool
+    source: CommandSource = _GCS
+
+
 Command = (Arm | Disarm | Takeoff | Land | ReturnToLaunch | Hold | SetMode | StartMission | SetCurrentItem
-           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam)
+           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam | EnableGeofence)
 """Every command the flight core takes."""
 
 
@@ -177,6 +185,7 @@ __all__ = [
     "CommandResult",
     "CommandSource",
     "Disarm",
+    "EnableGeofence",
     "Hold",
     "Land",
     "OffboardTarget",

@@ -72,6 +72,7 @@ from autopilot.flight.commands import (
     Command,
     CommandSource,
     Disarm,
+    EnableGeofence,
     Hold,
     Land,
     OffboardTarget,
@@ -86,9 +87,11 @@ from autopilot.flight.commands import (
     Takeoff,
 )
 from autopilot.flight.control_chain import ControlChain
+from autopilot.flight.failsafe import FailsafeAction
 from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.flight.preflight import Preflight
+from autopilot.flight.safety import SafetyInputs, SafetyStage, SafetyStatus
 from autopilot.guidance.planner import Guidance, GuidanceLimits, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.records import (
@@ -190,6 +193,8 @@ class VehicleStatus:
     tracking_error_m: float
     controller: str
     offboard_stream_live: bool
+    safety: SafetyStatus | None = None
+    """The failsafes, the battery warning level and the geofence (:class:`autopilot.flight.safety.SafetyStatus`)."""
 
     @property
     def in_air(self) -> bool:
@@ -220,12 +225,9 @@ _MISSION_COMPLETE = MissionState.COMPLETE
 _MODE_MISSION = FlightMode.MISSION
 _MODE_TAKEOFF = FlightMode.TAKEOFF
 _DESCEND = Phase.DESCEND
-_FS_HOLD: type[Hold | Land | ReturnToLaunch] = Hold
-_OBL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {0: Hold, 1: Land, 2: ReturnToLaunch}
-"""COM_OBL_ACT (PX4): 0 hold, 1 land, 2 RTL."""
-_DLL_ACTIONS: dict[int, type[Hold | Land | ReturnToLaunch]] = {1: Hold, 2: ReturnToLaunch, 3: Land}
-"""NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
-_FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
+_FAILSAFE = CommandSource.FAILSAFE
+_USER_MODE_COMMANDS = (Takeoff, Land, ReturnToLaunch, Hold, SetMode, StartMission, Reposition)
+"""Commands that choose a mode: from anyone but a failsafe, a takeover of a failsafe's Hold, RTL or Land."""
 _UNUSED_CONTROLS = (0.0,) * 12
 """HIL_ACTUATOR_CONTROLS.controls[4..15]."""
 
@@ -259,10 +261,12 @@ class AutopilotCore:
             StartMission: self._do_start_mission, SetCurrentItem: self._do_set_current_item,
             ChangeSpeed: self._do_change_speed, Reposition: self._do_reposition,
             SetOffboardTarget: self._do_set_offboard_target, SetController: self._do_set_controller,
-            SetParam: self._do_set_param,
+            SetParam: self._do_set_param, EnableGeofence: self._do_enable_geofence,
         }
         self._events: list[Event] = []
         self._mode = FlightMode.READY
+        self.safety = SafetyStage(params)
+        """The failsafe state machine and the geofence (the shell feeds it the wall-clock link times)."""
         self._init_flight_state()
         self._sync_params()
 
@@ -289,6 +293,7 @@ class AutopilotCore:
         self._guidance.clear()
         self._guidance.reset_speeds()
         self._battery.reset()
+        self.safety.reset()
 
     def _sync_params(self) -> None:
         p = self.params
@@ -300,8 +305,7 @@ class AutopilotCore:
         self._disarm_land_s = p.get("COM_DISARM_LAND")
         self._disarm_preflight_s = p.get("COM_DISARM_PRFLT")
         self._land.configure(LandDetectorConfig.from_params(p))
-        self._obl_act = int(round(p.get("COM_OBL_ACT")))
-        self._dll_act = int(round(p.get("NAV_DLL_ACT")))
+        self.safety.configure(p)
         source = estimator_source(p)
         if source is not self._estimator_source:
             try:
@@ -362,11 +366,7 @@ class AutopilotCore:
             self._set_home_here()
             self._text(MavSeverity.INFO, "Home position set")
 
-        self._update_landed(t, state)
-        if self._armed:
-            if not self._flying:
-                self._auto_disarm(t)
-            self._run_mode(t, state)
+        self._run_logic(t, state)
 
         commands: tuple[float, float, float, float]
         if self._armed and self._flying and dt_s > 0.0:
@@ -398,6 +398,68 @@ class AutopilotCore:
         self._last_reply = reply
         return reply
 
+    def _run_logic(self, t: float, state: VehicleState) -> None:
+        """Landed state, auto-disarm, the mode and the mission, then the failsafes (in this order, every frame)."""
+        self._update_landed(t, state)
+        if self._armed:
+            if not self._flying:
+                self._auto_disarm(t)
+            self._run_mode(t, state)
+        self._run_safety(t, state)
+
+    # ---- failsafes (the safety stage decides; its actions are commands with source FAILSAFE) -------------
+    def _run_safety(self, t: float, state: VehicleState) -> None:
+        home_ned = self._pre.home_ned
+        p = state.pos_ned_m
+        rel = (p[0] - home_ned[0], p[1] - home_ned[1], p[2] - home_ned[2]) if home_ned is not None else ZERO3
+        est = self._estimator.status
+        out = self.safety.step(t, SafetyInputs(self._armed, self._flying, self._mode, self._pre.home, rel,
+                                               state.vel_ned_m_s, 0.01 * self._battery.estimate.remaining_pct,
+                                               est.pos_horiz_valid, est.pos_horiz_accuracy_m,
+                                               self._offboard_target is None))
+        for ev in out.events:
+            self._text(ev.severity, ev.text)
+        if out.command is not None:
+            self._failsafe(out.command)
+        elif out.resume_user_mode and self._armed and self._flying:
+            resumes: dict[FlightMode, Command] = {FlightMode.MISSION: StartMission(None, _FAILSAFE),
+                                                  FlightMode.RTL: ReturnToLaunch(_FAILSAFE),
+                                                  FlightMode.LAND: Land(_FAILSAFE)}
+            resume = resumes.get(self.safety.resume_mode)
+            if resume is not None:
+                self.apply(resume)
+
+    def poll_safety(self) -> None:
+        """Run the failsafes without a new frame (the shell calls this while the simulator link is stalled)."""
+        if self._state is not None:
+            self._run_safety(self._now_s, self._state)
+
+    def _failsafe(self, action: FailsafeAction) -> None:
+        """Command what the failsafe decided: RTL falls back to Land, anything refused to Hold."""
+        if action is FailsafeAction.DISARM:
+            self.apply(Disarm(True, _FAILSAFE))
+            return
+        records: dict[FailsafeAction, Command] = {FailsafeAction.HOLD: Hold(_FAILSAFE),
+                                                  FailsafeAction.RTL: ReturnToLaunch(_FAILSAFE),
+                                                  FailsafeAction.LAND: Land(_FAILSAFE)}
+        record = records[action]
+        result = self.apply(record)
+        if not result.accepted and action is FailsafeAction.RTL:
+            result = self.apply(Land(_FAILSAFE))
+        if not result.accepted:
+            self.apply(Hold(_FAILSAFE))
+
+    def _rtl_target_ned(self) -> Vec3:
+        """Where RTL lands: the nearest of home and the rally points (RTL_TYPE), at home's ground height."""
+        home, home_ned, origin = self._pre.home, self._pre.home_ned, self._pre.origin
+        assert home is not None and home_ned is not None and origin is not None
+        lat, lon, _ = self._frame_geo
+        dest = self.safety.rtl_target(home, lat, lon)
+        if dest is home:
+            return home_ned
+        n, e, _ = ned_from_geodetic(origin, dest.lat_deg, dest.lon_deg, home.alt_m)
+        return (n, e, home_ned[2])
+
     def _reset(self, why: str) -> None:
         """Simulator reset: flight state re-initialised (disarmed, READY); mission and parameters kept."""
         self._init_flight_state()
@@ -428,8 +490,12 @@ class AutopilotCore:
         return self._land.landed is _ON_GROUND
 
     def _arming_check(self) -> CommandReason:
-        """Why arming would be refused now (NONE: it would pass)."""
-        return self._pre.arming_check(self._state is not None, self._on_ground())
+        """Why arming would be refused now (NONE: it would pass): the pre-flight checks, then the safety stage's
+        (outside an enabled geofence, battery critical; home is where the vehicle stands when it arms)."""
+        reason = self._pre.arming_check(self._state is not None, self._on_ground())
+        if reason is not CommandReason.NONE:
+            return reason
+        return self.safety.arming_refusal(GeoPoint(*self._frame_geo), ZERO3)
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
@@ -549,7 +615,7 @@ class AutopilotCore:
                 g.plan_land(t, state, self._pre.home_ned[2], target.pos_ned_m, target.yaw_rad)
         elif isinstance(target, ReturnHome):
             if self._flying:
-                g.plan_rtl(t, state, self._pre.home_ned, self._sequencer.config.acc_radius_m)
+                g.plan_rtl(t, state, self._rtl_target_ned(), self._sequencer.config.acc_radius_m)
         elif isinstance(target, HoldHere) and self._flying and g.final_point() is None:
             g.plan_hold(t, state)
         elif isinstance(target, HoldHere) and self._flying:
@@ -564,7 +630,10 @@ class AutopilotCore:
         handler = self._handlers.get(type(command))
         if handler is None:
             return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, f"command {command!r} not supported")
-        return handler(command, self._now_s if t_s is None else t_s)
+        result = handler(command, self._now_s if t_s is None else t_s)
+        if result.accepted and isinstance(command, _USER_MODE_COMMANDS) and command.source is not _FAILSAFE:
+            self.safety.user_mode(self._mode)
+        return result
 
     def _no_frame(self) -> CommandResult | None:
         if self._state is None:
@@ -656,7 +725,7 @@ class AutopilotCore:
             return CommandResult.ok(CommandReason.ALREADY_RETURNING)
         assert self._state is not None and self._pre.home_ned is not None
         self._set_mode(FlightMode.RTL)
-        state, home, radius = self._state, self._pre.home_ned, self._sequencer.config.acc_radius_m
+        state, home, radius = self._state, self._rtl_target_ned(), self._sequencer.config.acc_radius_m
         result = self._plan("RTL", lambda: self._guidance.plan_rtl(t_s, state, home, radius))
         if result.accepted:
             self._text(MavSeverity.INFO, "Returning to launch")
@@ -669,6 +738,9 @@ class AutopilotCore:
         if not self._armed:
             return CommandResult.denied(CommandReason.NOT_ARMED, "hold denied: disarmed")
         if self._mode is FlightMode.HOLD:
+            if cmd.source is _FAILSAFE and self._flying and self._state is not None:
+                self._takeoff_target_down_m = None
+                self._guidance.plan_hold(t_s, self._state)  # a failsafe Hold brakes a reposition in progress
             return CommandResult.ok(CommandReason.ALREADY_HOLDING)
         assert self._state is not None
         self._set_mode(FlightMode.HOLD)
@@ -722,6 +794,9 @@ class AutopilotCore:
                                         f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
         if self._mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
             return CommandResult.ok(CommandReason.MISSION_ALREADY_RUNNING)
+        why = self.safety.mission_refusal(self._pre.home or self._pre.origin, seq.items)
+        if why is not None:
+            return CommandResult.denied(CommandReason.MISSION_LEAVES_GEOFENCE, f"mission denied: {why}")
         if not self._armed:
             if first_seq is not None:
                 seq.set_current(first_seq)
@@ -838,6 +913,11 @@ class AutopilotCore:
             return CommandResult.denied(CommandReason.INVALID_ARGUMENT, str(exc))
         return CommandResult.ok()
 
+    def _do_enable_geofence(self, cmd: EnableGeofence, t_s: float) -> CommandResult:
+        self.safety.geofence.enable(cmd.enabled)
+        self._text(MavSeverity.INFO, "Geofence enabled" if cmd.enabled else "Geofence disabled")
+        return CommandResult.ok()
+
     # ---- the commands as methods (each builds its record and goes through apply) ------------------
     def arm(self) -> CommandResult:
         return self.apply(Arm())
@@ -878,34 +958,14 @@ class AutopilotCore:
     def set_controller(self, name: str) -> CommandResult:
         return self.apply(SetController(name))
 
-    # ---- failsafes (issued as commands with source FAILSAFE) -------------------------------------
     def offboard_link_lost(self) -> None:
-        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
+        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): the stream is not live any more.
+        Flying, the failsafe (COM_OBL_ACT) is the safety stage's, from the shell's link times; on the ground
+        OFFBOARD is left at once (HOLD armed, READY disarmed)."""
         self._offboard_target = None
-        if self._mode is not FlightMode.OFFBOARD:
-            return
-        self._sync_params()  # a parameter set since the last frame counts already
-        self._text(MavSeverity.WARNING, "Offboard setpoints lost")
-        self._failsafe(_OBL_ACTIONS.get(self._obl_act, _FS_HOLD))
-
-    def gcs_link_lost(self) -> None:
-        """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
-        self._sync_params()  # a parameter set since the last frame counts already
-        action = _DLL_ACTIONS.get(self._dll_act)
-        if action is None or not (self._armed and self._flying):
-            return
-        self._text(MavSeverity.WARNING, "GCS link lost")
-        self._failsafe(action)
-
-    def _failsafe(self, action: type[Hold | Land | ReturnToLaunch]) -> None:
-        if not (self._armed and self._flying):
-            if self._mode is FlightMode.OFFBOARD:
-                self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
-            return
-        result = self.apply(action(CommandSource.FAILSAFE))
-        if not result.accepted:
-            self.apply(Hold(CommandSource.FAILSAFE))
-        self._text(MavSeverity.WARNING, f"Failsafe: {_FS_NAMES[action]}")
+        if self._mode is FlightMode.OFFBOARD and not (self._armed and self._flying):
+            self._set_mode(FlightMode.HOLD if self._armed else FlightMode.READY)
+        self.poll_safety()  # the failsafe acts now, not at the next frame
 
     # ---- mission management ---------------------------------------------------------------------
     @property
@@ -1007,6 +1067,7 @@ class AutopilotCore:
             tracking_error_m=err,
             controller=self._controller_name,
             offboard_stream_live=self._offboard_target is not None,
+            safety=self.safety.status(),
         )
 
 

@@ -34,7 +34,8 @@ Conditions and their inputs (:class:`FailsafeInputs`, one record per update):
 - position loss: the estimator's horizontal position invalid, or its accuracy worse than
   ``COM_POS_FS_EPH`` (lost at 2.5 times the threshold, regained below it: PX4 Commander's hysteresis);
 - a stalled simulator link (no frame for ``COM_SIMLNK_T`` seconds of wall clock, measured by the shell);
-- offboard loss: in OFFBOARD (the user's mode), no setpoint for ``COM_OF_LOSS_T`` (wall clock, shell).
+- offboard loss: in OFFBOARD (the user's mode), the setpoint stream lost (the shell declares it after
+  ``COM_OF_LOSS_T`` of wall clock without a setpoint).
 
 ``COM_DL_LOSS_T``, ``NAV_DLL_ACT``, ``COM_OF_LOSS_T`` and ``COM_OBL_ACT`` are declared with the flight core
 (their indices predate this module); the rest in :data:`PARAMS`.
@@ -159,7 +160,6 @@ class FailsafeConfig:
     delay_s: float = 5.0
     gcs_loss_s: float = 10.0
     gcs_action: FailsafeAction = FailsafeAction.NONE
-    offboard_loss_s: float = 1.0
     offboard_action: FailsafeAction = FailsafeAction.HOLD
     battery_low: float = 0.15
     battery_critical: float = 0.07
@@ -183,7 +183,6 @@ class FailsafeConfig:
             delay_s=params.get("COM_FAIL_ACT_T"),
             gcs_loss_s=params.get("COM_DL_LOSS_T"),
             gcs_action=pick(_NAV_DLL_ACT, "NAV_DLL_ACT"),
-            offboard_loss_s=params.get("COM_OF_LOSS_T"),
             offboard_action=pick(_COM_OBL_ACT, "COM_OBL_ACT"),
             battery_low=params.get("BAT_LOW_THR"),
             battery_critical=params.get("BAT_CRIT_THR"),
@@ -213,8 +212,8 @@ class FailsafeInputs:
     """The user asked for a mode in this update (takes over from HOLD, RTL and LAND failsafes)."""
     gcs_quiet_s: float | None = None
     """Seconds since the last HEARTBEAT of type GCS (wall clock); None while no GCS was ever heard."""
-    offboard_quiet_s: float | None = None
-    """Seconds since the last offboard setpoint (wall clock); None while none was received."""
+    offboard_lost: bool = False
+    """The offboard setpoint stream is not live (lost, or never started); counts only in OFFBOARD."""
     sim_quiet_s: float = 0.0
     """Seconds since the last simulator frame (wall clock)."""
     battery_remaining: float | None = None
@@ -350,8 +349,7 @@ class FailsafeMachine:
                 and (inp.gcs_quiet_s is None or inp.gcs_quiet_s <= cfg.gcs_loss_s)
                 and inp.sim_quiet_s <= cfg.sim_link_s and inp.fence_breach is Breach.NONE
                 and inp.pos_horiz_valid and inp.pos_horiz_accuracy_m <= cfg.pos_eph_m * POS_LOST_FACTOR
-                and (inp.offboard_quiet_s is None or inp.offboard_quiet_s <= cfg.offboard_loss_s
-                     or inp.user_mode is not FlightMode.OFFBOARD))
+                and not (inp.offboard_lost and inp.user_mode is FlightMode.OFFBOARD))
 
     def _note_idle(self, out: FailsafeOutput) -> None:
         """Keep ``out`` as the answer of the hot path when it says that nothing is going on."""
@@ -381,8 +379,7 @@ class FailsafeMachine:
             found[Condition.POSITION] = cfg.pos_action
         if self._sim_link(inp, events):
             found[Condition.SIM_LINK] = cfg.sim_link_action
-        if (inp.user_mode is FlightMode.OFFBOARD and inp.offboard_quiet_s is not None
-                and inp.offboard_quiet_s > cfg.offboard_loss_s):
+        if inp.user_mode is FlightMode.OFFBOARD and inp.offboard_lost:
             found[Condition.OFFBOARD] = cfg.offboard_action
         self._edge_texts(found, inp, events)
         return found

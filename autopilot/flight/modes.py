@@ -257,6 +257,9 @@ class CommandReason(Enum):
     NO_OFFBOARD_STREAM = "no offboard setpoint stream"
     INVALID_ARGUMENT = "invalid argument"
     NOT_AVAILABLE = "not available"
+    OUTSIDE_GEOFENCE = "outside the geofence"
+    BATTERY_CRITICAL = "battery critical"
+    MISSION_LEAVES_GEOFENCE = "the mission leaves the geofence"
     # failed / unsupported
     PLAN_FAILED = "cannot plan"
     UNSUPPORTED_COMMAND = "unsupported command"

@@ -2,11 +2,11 @@
 
 It owns :class:`~autopilot.flight.failsafe.FailsafeMachine` and :class:`~autopilot.flight.geofence.GeofenceStage`
 and builds the machine's input record from what the commander knows (armed, in the air, the mode and the
-mode the user chose, the position, the battery, the estimator's status) and what only the shell can measure
-on the wall clock (:meth:`SafetyStage.set_links`: how long the GCS heartbeats, the offboard setpoints and the
-simulator frames have been quiet). :meth:`SafetyStage.step` returns what the commander must do: the action to
-command (as Hold / ReturnToLaunch / Land / Disarm records with source FAILSAFE), whether the user's mode may
-be resumed, and the texts for the pilot.
+mode the user chose, the position, the battery, the estimator's status, whether the offboard setpoint stream
+is live) and what only the shell can measure on the wall clock (:meth:`SafetyStage.set_links`: how long the GCS
+heartbeats and the simulator frames have been quiet). :meth:`SafetyStage.step` returns what the commander
+must do: the action to command (as Hold / ReturnToLaunch / Land / Disarm records with source FAILSAFE),
+whether the user's mode may be resumed, and the texts for the pilot.
 
 Pure: time passed in, no I/O. Parameters are pushed with :meth:`configure` when they change.
 """
@@ -27,7 +27,7 @@ from autopilot.flight.failsafe import (
     FailsafeOutput,
 )
 from autopilot.flight.geofence import FenceCheck, FenceStatus, GeofenceConfig, GeofenceStage
-from autopilot.flight.modes import FlightMode
+from autopilot.flight.modes import CommandReason, FlightMode
 from autopilot.mission.items import MissionItem
 from autopilot.model.frames import GeoPoint
 from autopilot.model.params import ParamStore
@@ -41,7 +41,6 @@ class LinkTimes:
     """Wall-clock quiet times measured by the shell (seconds; None: never heard)."""
 
     gcs_quiet_s: float | None = None
-    offboard_quiet_s: float | None = None
     sim_quiet_s: float = 0.0
 
 
@@ -61,6 +60,8 @@ class SafetyInputs:
     """State of charge 0..1 (None: unknown)."""
     pos_horiz_valid: bool = True
     pos_horiz_accuracy_m: float = 0.0
+    offboard_lost: bool = False
+    """The offboard setpoint stream is not live (it matters in OFFBOARD only)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,7 +124,7 @@ class SafetyStage:
         out = self.machine.update(FailsafeInputs(
             armed=inp.armed, in_air=inp.in_air, mode=inp.mode, user_mode=self._user_mode,
             user_mode_change=self._user_change, gcs_quiet_s=links.gcs_quiet_s,
-            offboard_quiet_s=links.offboard_quiet_s, sim_quiet_s=links.sim_quiet_s,
+            offboard_lost=inp.offboard_lost, sim_quiet_s=links.sim_quiet_s,
             battery_remaining=inp.battery_remaining, fence_breach=check.act_on, fence_text=check.text,
             pos_horiz_valid=inp.pos_horiz_valid, pos_horiz_accuracy_m=inp.pos_horiz_accuracy_m), t_s)
         self._user_change = False
@@ -136,11 +137,13 @@ class SafetyStage:
         return self._user_mode
 
     # ---- checks and read-outs -------------------------------------------------------------------------
-    def arming_refusal(self, home: GeoPoint | None, pos_rel_home_ned_m: Vec3) -> str | None:
-        """Why arming is refused: outside an enabled fence, or the battery at CRITICAL or worse."""
+    def arming_refusal(self, home: GeoPoint | None, pos_rel_home_ned_m: Vec3) -> CommandReason:
+        """Why arming is refused (NONE: it is not): the battery at CRITICAL or worse, or outside an enabled fence."""
         if self.machine.battery_warning >= BatteryWarning.CRITICAL:
-            return f"battery {self.machine.battery_warning.name.lower()}"
-        return self.geofence.arming_refusal(home, pos_rel_home_ned_m)
+            return CommandReason.BATTERY_CRITICAL
+        if self.geofence.arming_refusal(home, pos_rel_home_ned_m) is not None:
+            return CommandReason.OUTSIDE_GEOFENCE
+        return CommandReason.NONE
 
     def mission_refusal(self, home: GeoPoint | None, items: Sequence[MissionItem]) -> str | None:
         return self.geofence.mission_refusal(home, items)

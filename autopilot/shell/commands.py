@@ -48,6 +48,7 @@ from autopilot.flight.commands import (
     Arm,
     ChangeSpeed,
     Disarm,
+    EnableGeofence,
     Hold,
     Land,
     Reposition,
@@ -221,6 +222,12 @@ class CommandHandler:
             if _nan(p[1]) or p[1] < 0:
                 return CommandResult.ok(CommandReason.SPEED_UNCHANGED, "no speed change")
             return ChangeSpeed(p[1], speed_kind_from_mav(p[0]))
+        if c == m2.MAV_CMD_DO_FENCE_ENABLE:  # p1: 0 disable, 1 enable, 2 disable the floor only (no floor here)
+            if p[0] in (0.0, 1.0):
+                return EnableGeofence(p[0] == 1.0)
+            if p[0] == 2.0:
+                return CommandResult.ok(text="no fence floor to disable")
+            return CommandResult.denied(_BAD, f"DO_FENCE_ENABLE: param1 must be 0, 1 or 2, got {p[0]:g}")
         if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] == 0:
                 return Hold()

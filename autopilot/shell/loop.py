@@ -33,13 +33,15 @@ from typing import Any
 
 from autopilot.flight.core import AutopilotCore, MissionItemReached, ModeChanged, StatusText
 from autopilot.flight.modes import CommandResult, FlightMode, MavSeverity
+from autopilot.flight.safety import LinkTimes
 from autopilot.hil.records import HilActuatorControls, SimFrame
-from autopilot.mission.items import MissionItem
+from autopilot.mission.fence import fence_from_items, rally_from_items, validate_fence_item, validate_rally_item
+from autopilot.mission.items import MissionItem, MissionItemError, MissionResult, MissionType
 from autopilot.model.params import ParamStore
 from autopilot.shell.commands import CommandHandler
 from autopilot.shell.endpoints import Endpoint, SerialEndpoint, UdpOutEndpoint, UdpServerEndpoint
 from autopilot.shell.gcs import GcsDispatcher, GcsHub
-from autopilot.shell.mission_protocol import BROADCAST, MissionProtocol
+from autopilot.shell.mission_protocol import BROADCAST, ListHandlers, MissionProtocol
 from autopilot.shell.param_file import save_params
 from autopilot.shell.param_protocol import ParamProtocol
 from autopilot.shell.sim_link import SimLink
@@ -112,6 +114,29 @@ def _open_endpoints(config: ShellConfig) -> list[Endpoint]:
     return endpoints
 
 
+def _list_handlers(core: AutopilotCore, changed: Callable[[], None]) -> dict[int, ListHandlers]:
+    """The fence and rally lists of the mission protocol (mission_type 1 and 2), kept by the core's safety stage.
+    An upload is validated whole (fence_from_items / rally_from_items raise MissionItemError: the old list stays)."""
+    stage = core.safety.geofence
+
+    def fence_replaced(items: list[MissionItem]) -> None:
+        fence = fence_from_items(items)
+        stage.set_fence(fence)
+        changed()
+        log.info("fence of %d items accepted (%d polygons, %d circles)", len(items), len(fence.polygons),
+                 len(fence.circles))
+
+    def rally_replaced(items: list[MissionItem]) -> None:
+        stage.set_rally(rally_from_items(items), items)
+        changed()
+        log.info("%d rally points accepted", len(items))
+
+    return {MissionType.FENCE: ListHandlers(validate_fence_item, fence_replaced, lambda: stage.fence.items,
+                                            lambda: fence_replaced([])),
+            MissionType.RALLY: ListHandlers(validate_rally_item, rally_replaced, lambda: stage.rally_items,
+                                            lambda: rally_replaced([]))}
+
+
 class AutopilotShell:
     """Everything around the core, driven by :meth:`run` (one thread)."""
 
@@ -139,7 +164,7 @@ class AutopilotShell:
         self.mission_protocol = MissionProtocol(
             config.sysid, config.compid, self._on_mission_replaced, self._get_mission, self._on_mission_clear,
             self._on_set_current, mission_current=lambda: self.factory.mission_current(self.snapshot()),
-            mav=self.factory.mav)
+            lists=_list_handlers(core, self._invalidate), mav=self.factory.mav)
         self.param_protocol = ParamProtocol(store, self._on_param_changed, sysid=config.sysid,
                                             compid=config.compid, mav=self.factory.mav)
         self.dispatcher = GcsDispatcher(self.hub, self.factory, self.commands, core, self.snapshot,
@@ -159,7 +184,7 @@ class AutopilotShell:
         self._load_window_start = now
         self.load_pct = 0.0
         self._fds: dict[int, Endpoint] = {}
-        self._gcs_lost = False
+        self._last_fence_status: tuple[int, int] | None = None
         self.iterations = 0
         self.busy_total_s = 0.0
         """Wall-clock seconds spent outside poll() (frames, ground stations, ticks), for the summary."""
@@ -175,6 +200,9 @@ class AutopilotShell:
         self._epoch += 1
 
     def _on_mission_replaced(self, items: list[MissionItem]) -> None:
+        why = self.core.safety.mission_refusal(self.core.status().home, items)
+        if why is not None:
+            raise MissionItemError(MissionResult.DENIED, "mission", why)
         self.core.set_mission(items)
         self._invalidate()
         log.info("mission of %d items accepted", len(items))
@@ -212,8 +240,11 @@ class AutopilotShell:
             dropped = totals.bad_data + totals.signing_rejected  # SYS_STATUS errors_comm and drop rate
             received = totals.messages + dropped
             drop = 100.0 * dropped / received if received else 0.0
+            safety = status.safety if status is not None else None
             self._snap = Snapshot(status, self.sim.last_gps, self.sim.alive(self._clock()),
-                                  dropped, drop, self.load_pct)
+                                  dropped, drop, self.load_pct,
+                                  fence=safety.fence if safety is not None else None,
+                                  battery_charge_state=int(safety.battery_warning) if safety is not None else 0)
             self._snap_key = key
         return self._snap
 
@@ -300,6 +331,7 @@ class AutopilotShell:
                     if msg is not None:
                         self.hub.broadcast(msg)
                 self._last_landed_state = st.landed_state
+            self._send_fence_status_on_change(snap)
             armed_mode = (st.armed, st.mode)
             if armed_mode != self._last_armed_mode:
                 heartbeat_now = heartbeat_now or self._last_armed_mode is not None
@@ -339,7 +371,9 @@ class AutopilotShell:
             self.hub.expire(now)
 
     def _link_loss(self, now: float) -> None:
-        """Offboard setpoints (COM_OF_LOSS_T) and GCS heartbeats (COM_DL_LOSS_T) stopping, on the wall clock."""
+        """The wall-clock link times (ARCHITECTURE.md "Time": ground-station link-loss detection is wall clock):
+        the offboard setpoint stream (COM_OF_LOSS_T), and for the failsafes the quiet time of the GCS heartbeats
+        (type GCS only) and of the simulator frames."""
         last_sp = self.dispatcher.last_offboard_s
         if last_sp is not None and now - last_sp > self.store.get("COM_OF_LOSS_T"):
             self.dispatcher.last_offboard_s = None
@@ -347,17 +381,22 @@ class AutopilotShell:
             self.core.offboard_link_lost()
             self._invalidate()
         last_hb = self.hub.last_gcs_heartbeat_s
-        if last_hb is None:
-            return
-        quiet = now - last_hb
-        if not self._gcs_lost and quiet > self.store.get("COM_DL_LOSS_T"):
-            self._gcs_lost = True
-            log.warning("no ground-station heartbeat for %.1f s: GCS link lost", quiet)
-            self.core.gcs_link_lost()
+        sim_quiet = self.sim.quiet_for_s(now) if self.sim.has_frames else 0.0
+        self.core.safety.set_links(LinkTimes(
+            gcs_quiet_s=None if last_hb is None else now - last_hb, sim_quiet_s=sim_quiet))
+        if sim_quiet > self.store.get("COM_SIMLNK_T"):
+            self.core.poll_safety()  # no frames step the failsafes now: run them here
             self._invalidate()
-        elif self._gcs_lost and quiet < 1.0:
-            self._gcs_lost = False
-            log.info("ground-station heartbeats are back")
+
+    def _send_fence_status_on_change(self, snap: Snapshot) -> None:
+        """FENCE_STATUS at once when a breach starts or ends (the 1 Hz stream would be up to a second late)."""
+        fence = snap.fence
+        fs = (fence.breach_status, fence.breach_count) if fence is not None else None
+        if fs != self._last_fence_status:
+            msg = self.factory.fence_status(snap)
+            if msg is not None and self._last_fence_status is not None:
+                self.hub.broadcast(msg)
+            self._last_fence_status = fs
 
     def _flush_events(self) -> bool:
         """Broadcast the core's events; True if a HEARTBEAT should go out now (mode change)."""

@@ -17,8 +17,8 @@ which MAVProxy sends) is mapped onto the same intervals by :data:`DATA_STREAM_GR
 are only sent on request (AUTOPILOT_VERSION, PROTOCOL_VERSION) are in :data:`ON_REQUEST`.
 
 AUTOPILOT_VERSION capabilities (MAVLINK_REQUIREMENTS.md section 1): MISSION_FLOAT, MISSION_INT,
-COMMAND_INT, PARAM_ENCODE_BYTEWISE, MAVLINK2, SET_POSITION_TARGET_LOCAL_NED, SET_POSITION_TARGET_GLOBAL_INT;
-no FTP, fence or rally (so ground stations do not ask for them).
+COMMAND_INT, PARAM_ENCODE_BYTEWISE, MAVLINK2, SET_POSITION_TARGET_LOCAL_NED, SET_POSITION_TARGET_GLOBAL_INT,
+MISSION_FENCE, MISSION_RALLY (QGroundControl downloads fence and rally only when these are set); no FTP.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.flight.failsafe import FailsafeAction
 from autopilot.flight.modes import FlightMode, MissionState, px4_custom_mode
 from autopilot.hil.records import HilGps
 from autopilot.model.frames import euler_from_quat, ned_from_geodetic
@@ -56,6 +57,8 @@ CAPABILITIES = (
     | m2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | m2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | m2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | m2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE  # fence and rally lists over the mission protocol (issue 10)
+    | m2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 )
 
 MSG_ID_PROTOCOL_VERSION = 300
@@ -351,8 +354,9 @@ class MessageFactory:
         if armed:
             base |= m2.MAV_MODE_FLAG_SAFETY_ARMED
         state = m2.MAV_STATE_ACTIVE if armed else m2.MAV_STATE_STANDBY
-        if armed and not snap.sim_alive:
-            state = m2.MAV_STATE_CRITICAL
+        safety = st.safety if st is not None else None
+        if armed and (not snap.sim_alive or (safety is not None and safety.action >= FailsafeAction.HOLD)):
+            state = m2.MAV_STATE_CRITICAL  # a failsafe in progress (as PX4 reports it)
         return self._mav.heartbeat_encode(m2.MAV_TYPE_QUADROTOR, m2.MAV_AUTOPILOT_GENERIC, base,
                                           px4_custom_mode(mode), state)
 

@@ -62,7 +62,8 @@ def test_autopilot_version_capabilities(gcs: GcsClient) -> None:
             | m2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | m2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
             | m2.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
     assert ver.capabilities & need == need
-    assert not ver.capabilities & (m2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m2.MAV_PROTOCOL_CAPABILITY_FTP)
+    lists = m2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    assert ver.capabilities & lists == lists and not ver.capabilities & m2.MAV_PROTOCOL_CAPABILITY_FTP
     assert ver.uid != 0 and ver.flight_sw_version != 0
     ack = gcs.command(m2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, [1])
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED

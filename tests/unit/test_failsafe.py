@@ -325,14 +325,14 @@ def test_stalled_sim_link_holds() -> None:
 def test_offboard_loss_only_in_offboard() -> None:
     offboard = replace(FLYING, mode=FlightMode.OFFBOARD, user_mode=FlightMode.OFFBOARD)
     f = Flight(replace(CFG, offboard_action=FailsafeAction.RTL))
-    f.run(1.0, lambda t: replace(offboard, offboard_quiet_s=0.05))
-    f.run(10.0, lambda t: replace(offboard, offboard_quiet_s=t - 1.0,
-                                  mode=FlightMode.OFFBOARD if t < 2.01 else FlightMode.HOLD))
+    f.run(2.0, lambda t: offboard)
+    f.run(10.0, lambda t: replace(offboard, offboard_lost=True,
+                                  mode=FlightMode.OFFBOARD if t < 2.02 else FlightMode.HOLD))
     cmds = f.commands()
     assert [a for _, a in cmds] == [FailsafeAction.HOLD, FailsafeAction.RTL]
     assert cmds[0][0] == pytest.approx(2.0, abs=2 * DT)
     f = Flight()
-    f.run(10.0, lambda t: replace(FLYING, offboard_quiet_s=t))
+    f.run(10.0, lambda t: replace(FLYING, offboard_lost=True))
     assert f.commands() == []
 
 

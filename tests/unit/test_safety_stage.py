@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from autopilot.flight.failsafe import BatteryWarning, Condition, FailsafeAction
-from autopilot.flight.modes import FlightMode
+from autopilot.flight.modes import CommandReason, FlightMode
 from autopilot.flight.param_table import make_param_store
 from autopilot.flight.safety import LinkTimes, SafetyInputs, SafetyStage
 from autopilot.mission.fence import FencePolygon, GeoFence
@@ -45,7 +45,8 @@ def test_fence_breach_holds_and_shows_in_the_status() -> None:
     assert out.command is FailsafeAction.HOLD
     st = s.status()
     assert st.fence.breach_status == 1 and st.fence.breach_count == 1 and st.fence.breach_time_ms == 4
-    assert s.arming_refusal(HOME, (60.0, 0.0, 0.0)) is not None and s.arming_refusal(HOME, (0.0, 0.0, 0.0)) is None
+    assert s.arming_refusal(HOME, (60.0, 0.0, 0.0)) is CommandReason.OUTSIDE_GEOFENCE
+    assert s.arming_refusal(HOME, (0.0, 0.0, 0.0)) is CommandReason.NONE
 
 
 def test_user_mode_change_takes_over() -> None:
@@ -64,4 +65,4 @@ def test_battery_critical_refuses_arming() -> None:
     s = stage()
     s.step(0.0, replace(FLYING, armed=False, in_air=False, battery_remaining=0.06))
     assert s.status().battery_warning is BatteryWarning.CRITICAL
-    assert s.arming_refusal(HOME, (0.0, 0.0, 0.0)) == "battery critical"
+    assert s.arming_refusal(HOME, (0.0, 0.0, 0.0)) is CommandReason.BATTERY_CRITICAL
