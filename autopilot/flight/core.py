@@ -17,7 +17,10 @@ The core composes stages; per frame, :meth:`AutopilotCore.step` runs, in this or
   4. pre-flight (:mod:`autopilot.flight.preflight`: GPS freshness, home), the land detector
      (:mod:`autopilot.flight.land_detector`), auto-disarm;
   5. the mode machine and the mission bridge (the sequencer, :mod:`autopilot.mission.sequencer`, says what to
-     fly; its DO items come back as command records through ``apply``);
+     fly; its DO items come back as command records through ``apply``), then the safety stage
+     (:mod:`autopilot.flight.safety`: the geofence check and the failsafe state machine of
+     :mod:`autopilot.flight.failsafe`; its actions come back as Hold/RTL/Land/Disarm records with source
+     FAILSAFE through ``apply``; a mode command from anyone else is the user's takeover);
   6. guidance (:mod:`autopilot.guidance.planner`), which turns that into a trajectory, sampled at the current time;
   7. the control chain (:class:`autopilot.flight.control_chain.ControlChain`: wind estimator, controller, mixer,
      saturation fed back), shared with the trajectory follower; idle motors armed on the ground, off disarmed;
