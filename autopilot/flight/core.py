@@ -494,11 +494,12 @@ class AutopilotCore:
 
     def _arming_check(self) -> CommandReason:
         """Why arming would be refused now (NONE: it would pass): the pre-flight checks, then the safety stage's
-        (outside an enabled geofence, battery critical; home is where the vehicle stands when it arms)."""
+        (outside an enabled geofence, battery critical)."""
         reason = self._pre.arming_check(self._state is not None, self._on_ground())
-        if reason is not CommandReason.NONE:
+        if reason is not CommandReason.NONE or self._state is None or self._pre.home_ned is None:
             return reason
-        return self.safety.arming_refusal(GeoPoint(*self._frame_geo), ZERO3)
+        p, h = self._state.pos_ned_m, self._pre.home_ned
+        return self.safety.arming_refusal(self._pre.home, (p[0] - h[0], p[1] - h[1], p[2] - h[2]))
 
     # ---- landed state ---------------------------------------------------------------------------
     def _start_flying(self) -> None:
