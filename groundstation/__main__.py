@@ -392,6 +392,11 @@ def _mission_upload(cli: Cli) -> int:
     for note in mission.notes:
         cli.note(f"note: {note}")
     client = cli.client()
+    lists: dict[str, int] = {}
+    for kind, items in (("fence", mission.fence), ("rally", mission.rally)):
+        if items is not None:  # the .plan's geoFence / rallyPoints first: the mission is checked against the fence
+            _upload_list(cli, kind, items, path)
+            lists[kind] = len(items)
     show = (not cli.json and len(mission.items) >= PROGRESS_MIN_ITEMS and cli.err.is_terminal)
     try:
         with TransferProgress(cli.err, f"uploading {Path(path).name}", show) as bar:
@@ -401,11 +406,11 @@ def _mission_upload(cli: Cli) -> int:
             raise RefusedError(f"{exc} (item {exc.seq} is {mission.location_of(exc.seq)} of {path}); the vehicle "
                                "keeps its previous mission", exc.result, exc.seq) from None
         raise
-    cli.emit({"file": path, "items": len(mission.items), "system_id": client.sysid, "result": "MAV_MISSION_ACCEPTED"},
-             f"uploaded {len(mission.items)} mission items from {path} to system {client.sysid}")
-    for kind, items in (("fence", mission.fence), ("rally", mission.rally)):
-        if items is not None:
-            _upload_list(cli, kind, items, path)
+    data: dict[str, Any] = {"file": path, "items": len(mission.items), "system_id": client.sysid,
+                            "result": "MAV_MISSION_ACCEPTED", **{f"{k}_items": n for k, n in lists.items()}}
+    texts = [f"uploaded {len(mission.items)} mission items from {path} to system {client.sysid}"]
+    texts += [f"uploaded {n} {_LIST_WHAT[k]} from {path} to system {client.sysid}" for k, n in lists.items()]
+    cli.emit(data, "\n".join(texts))
     return EXIT_OK
 
 
@@ -414,6 +419,7 @@ _LIST_WHAT = {"fence": "fence items", "rally": "rally points"}
 
 
 def _upload_list(cli: Cli, kind: str, items: Sequence[Any], path: str) -> None:
+    """Upload the fence or rally list ``items`` (RefusedError naming the list and the item)."""
     client = cli.client()
     try:
         client.upload_mission(items, mission_type=_LIST_TYPES[kind])
@@ -422,9 +428,6 @@ def _upload_list(cli: Cli, kind: str, items: Sequence[Any], path: str) -> None:
         why = mission_result_name(exc.result) if exc.result is not None else str(exc)
         raise RefusedError(f"{kind} upload refused{at}: {why}; the vehicle keeps its previous {kind}",
                            exc.result, exc.seq) from None
-    cli.emit({"file": path, "list": kind, "items": len(items), "system_id": client.sysid,
-              "result": "MAV_MISSION_ACCEPTED"},
-             f"uploaded {len(items)} {_LIST_WHAT[kind]} from {path} to system {client.sysid}")
 
 
 def cmd_list(kind: str) -> Callable[[Cli], int]:
@@ -437,6 +440,9 @@ def cmd_list(kind: str) -> Callable[[Cli], int]:
             if items is None:
                 raise UsageError(f"{cli.args.file}: no {'geoFence' if kind == 'fence' else 'rallyPoints'} section")
             _upload_list(cli, kind, items, cli.args.file)
+            cli.emit({"file": cli.args.file, "list": kind, "items": len(items), "system_id": cli.client().sysid,
+                      "result": "MAV_MISSION_ACCEPTED"},
+                     f"uploaded {len(items)} {_LIST_WHAT[kind]} from {cli.args.file} to system {cli.client().sysid}")
             return EXIT_OK
         client = cli.client()
         if action == "clear":
