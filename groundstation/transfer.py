@@ -103,7 +103,8 @@ class _Transfer:
 
 
 def upload_mission(client: MissionClient, items: Sequence[MissionItem],
-                   progress: Callable[[int, int], None] | None) -> TransferStats:
+                   progress: Callable[[int, int], None] | None,
+                   mission_type: int = MAV_MISSION_TYPE_MISSION) -> TransferStats:
     """The upload of :meth:`VehicleClient.upload_mission` (see the module docstring)."""
     from groundstation.client import RefusedError, mission_result_name
 
@@ -118,9 +119,9 @@ def upload_mission(client: MissionClient, items: Sequence[MissionItem],
     def send(seq: int, legacy: bool) -> None:
         nonlocal last
         if seq < 0:
-            client.mav.mission_count_send(ident.sysid, ident.compid, count, MAV_MISSION_TYPE_MISSION)
+            client.mav.mission_count_send(ident.sysid, ident.compid, count, mission_type)
         else:
-            client._send_item(items[seq], seq, legacy)
+            client._send_item(items[seq], seq, legacy, mission_type)
         sent[seq] = sent.get(seq, 0) + 1
         tr.retries += sent[seq] > 1
         last = (seq, legacy)
@@ -129,7 +130,7 @@ def upload_mission(client: MissionClient, items: Sequence[MissionItem],
     t_count = time.monotonic()
     while True:
         # UPLOAD_QUIET_RTOS: the vehicle's own retry comes first (else each side would time the other's timeouts)
-        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds),
+        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds, mission_type),
                               max(UPLOAD_QUIET_MIN_S, UPLOAD_QUIET_RTOS * client.rtt.rto_s))
         if msg is None:
             quiet += 1
@@ -164,16 +165,17 @@ def upload_mission(client: MissionClient, items: Sequence[MissionItem],
                 progress(msg.seq + 1, count)
 
 
-def _request_count(client: MissionClient, tr: _Transfer) -> Any:
+def _request_count(client: MissionClient, tr: _Transfer, mission_type: int = MAV_MISSION_TYPE_MISSION) -> Any:
     """MISSION_REQUEST_LIST until MISSION_COUNT (or a MISSION_ACK refusing) arrives."""
     ident = client._require_identity()
     for attempt in range(MAX_RETRIES + 2):
         tr.check_alive(attempt, "MISSION_COUNT")
         tr.retries += attempt > 0
         t = time.monotonic()
-        client.mav.mission_request_list_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION)
-        msg = client.wait_for(lambda m: client._is_mission_msg(m, ("MISSION_COUNT",))
-                              or (client._is_mission_msg(m, ("MISSION_ACK",)) and m.type != MAV_MISSION_ACCEPTED),
+        client.mav.mission_request_list_send(ident.sysid, ident.compid, mission_type)
+        msg = client.wait_for(lambda m: client._is_mission_msg(m, ("MISSION_COUNT",), mission_type)
+                              or (client._is_mission_msg(m, ("MISSION_ACK",), mission_type)
+                                  and m.type != MAV_MISSION_ACCEPTED),
                               client.rtt.rto_s)
         if msg is not None:
             if attempt == 0:
@@ -183,14 +185,14 @@ def _request_count(client: MissionClient, tr: _Transfer) -> Any:
     raise AssertionError("unreachable: check_alive raises")
 
 
-def download_mission(client: MissionClient, progress: Callable[[int, int], None] | None
-                     ) -> list[MissionItem]:
+def download_mission(client: MissionClient, progress: Callable[[int, int], None] | None,
+                     mission_type: int = MAV_MISSION_TYPE_MISSION) -> list[MissionItem]:
     """The download of :meth:`VehicleClient.download_mission` (see the module docstring)."""
     from groundstation.client import RefusedError, mission_result_name
 
     ident = client._require_identity()
     tr = _Transfer(client, "mission download")
-    count_msg = _request_count(client, tr)
+    count_msg = _request_count(client, tr, mission_type)
     if count_msg.get_type() == "MISSION_ACK":
         tr.finish()
         raise RefusedError(f"mission download refused: {mission_result_name(count_msg.type)}", count_msg.type)
@@ -204,7 +206,7 @@ def download_mission(client: MissionClient, progress: Callable[[int, int], None]
     def request(seq: int) -> None:
         sends = pending[seq][1] + 1 if seq in pending else 1
         tr.retries += sends > 1
-        client.mav.mission_request_int_send(ident.sysid, ident.compid, seq, MAV_MISSION_TYPE_MISSION)
+        client.mav.mission_request_int_send(ident.sysid, ident.compid, seq, mission_type)
         pending[seq] = (time.monotonic(), sends)
 
     while len(got) < count:
@@ -212,7 +214,7 @@ def download_mission(client: MissionClient, progress: Callable[[int, int], None]
             request(next_seq)
             next_seq += 1
         oldest = min(t for t, _ in pending.values())
-        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds)
+        msg = client.wait_for(lambda m: client._is_mission_msg(m, kinds, mission_type)
                               and (m.get_type() != "MISSION_ACK" or m.type != MAV_MISSION_ACCEPTED),
                               max(0.0, oldest + client.rtt.rto_s - time.monotonic()))
         if msg is not None and msg.get_type() == "MISSION_ACK":
@@ -238,7 +240,7 @@ def download_mission(client: MissionClient, progress: Callable[[int, int], None]
         if not progressed:  # a whole RTO without any item: back off (random loss alone does not)
             client.rtt.timed_out()
         progressed = False
-    client.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION)
+    client.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_ACCEPTED, mission_type)
     tr.finish()
     return [got[i] for i in range(count)]
 

@@ -15,6 +15,13 @@ commands, honestly and simply:
   (empty), without sag under load; the current is power / voltage.
 
 So the figures say how long the flight has drawn at what load, not what a real pack would measure.
+
+To exercise the battery failsafes in SITL (PX4#4428: they cannot be with defaults), three testing parameters
+in the spirit of PX4's simulator battery (``SIM_BAT_DRAIN``, ``SIM_BAT_MIN_PCT``,
+``docs/en/simulation/failsafes.md``): ``SIM_BAT_START`` is the charge at power-on (%; changed in flight, the
+charge jumps by the difference), ``SIM_BAT_DRAIN`` multiplies the energy drawn from then on (a drain factor;
+PX4's is a time to empty), ``SIM_BAT_MIN_PCT`` is a floor the charge does not go below. ``energy_used_j``
+stays the model's estimate, unscaled.
 """
 
 from __future__ import annotations
@@ -38,6 +45,12 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("BAT_EFF", 0.5, 0.05, 1.0, "", "Figure of merit times motor and ESC efficiency (power estimate)"),
     ParamSpec("BAT_AVIONICS_W", 1.0, 0.0, 100.0, "W", "Electrical power of the electronics while powered"),
 )
+SIM_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("SIM_BAT_START", 100.0, 0.0, 100.0, "%", "Testing: state of charge at power-on"),
+    ParamSpec("SIM_BAT_DRAIN", 1.0, 0.0, 1000.0, "", "Testing: factor on the energy drawn (0: never drains)"),
+    ParamSpec("SIM_BAT_MIN_PCT", 0.0, 0.0, 100.0, "%", "Testing: the charge never drops below this"),
+)
+"""The testing parameters (added at the end of the parameter table: the indices of the others stay)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,11 +75,18 @@ class BatteryConfig:
     prop_diam_m: float
     efficiency: float
     avionics_w: float
+    sim_start_pct: float = 100.0
+    """SIM_BAT_START: state of charge at power-on (%)."""
+    sim_drain: float = 1.0
+    """SIM_BAT_DRAIN: factor on the energy drawn from then on."""
+    sim_min_pct: float = 0.0
+    """SIM_BAT_MIN_PCT: the charge never drops below this (%)."""
 
     @classmethod
     def from_params(cls, p: ParamStore) -> BatteryConfig:
         return cls(p.get("BAT_CAPACITY"), p.get("BAT_N_CELLS"), p.get("BAT_V_CHARGED"), p.get("BAT_V_EMPTY"),
-                   p.get("BAT_PROP_DIAM"), p.get("BAT_EFF"), p.get("BAT_AVIONICS_W"))
+                   p.get("BAT_PROP_DIAM"), p.get("BAT_EFF"), p.get("BAT_AVIONICS_W"), p.get("SIM_BAT_START"),
+                   p.get("SIM_BAT_DRAIN"), p.get("SIM_BAT_MIN_PCT"))
 
 
 class BatteryModel:
@@ -74,6 +94,8 @@ class BatteryModel:
 
     def __init__(self, config: BatteryConfig) -> None:
         self._energy_used_j = 0.0
+        self._drained_j = 0.0
+        """Energy taken from the charge: the estimate times SIM_BAT_DRAIN at the time it was drawn."""
         self._power_w = 0.0
         self._last: BatteryEstimate | None = None
         self.configure(config)
@@ -88,10 +110,14 @@ class BatteryModel:
         self._v_full = config.v_charged
         self._v_empty = min(config.v_empty, self._v_full)
         self._avionics_w = config.avionics_w
+        self._start_frac = 0.01 * config.sim_start_pct
+        self._drain = config.sim_drain
+        self._min_frac = 0.01 * config.sim_min_pct
 
     def reset(self) -> None:
         """A fresh battery (after a simulator reset)."""
         self._energy_used_j = 0.0
+        self._drained_j = 0.0
         self._power_w = 0.0
         self._last = self._estimate(0.0)
 
@@ -113,6 +139,7 @@ class BatteryModel:
         power = self.power_w(thrusts_n)
         if dt_s > 0.0:
             self._energy_used_j += power * dt_s
+            self._drained_j += self._drain * power * dt_s
         self._power_w = power
         self._last = None
 
@@ -122,7 +149,7 @@ class BatteryModel:
         return self.estimate
 
     def _estimate(self, power_w: float) -> BatteryEstimate:
-        frac = max(0.0, 1.0 - self._energy_used_j / self._capacity_j)
+        frac = max(self._min_frac, 0.0, self._start_frac - self._drained_j / self._capacity_j)
         voltage = self._cells * (self._v_empty + (self._v_full - self._v_empty) * frac)
         return BatteryEstimate(voltage, power_w / voltage if voltage > 0.0 else 0.0, 100.0 * frac, self._energy_used_j)
 
