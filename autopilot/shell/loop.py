@@ -208,7 +208,7 @@ class AutopilotShell:
         self._epoch += 1
 
     def _on_mission_replaced(self, items: list[MissionItem]) -> None:
-        why = self.core.safety.mission_refusal(self.core.status().home, items)
+        why = self.core.safety.mission_refusal(self.core.status().home or self.core.origin, items)
         if why is not None:
             raise MissionItemError(MissionResult.DENIED, "mission", why)
         self.core.set_mission(items)
