@@ -117,20 +117,24 @@ def _open_endpoints(config: ShellConfig) -> list[Endpoint]:
     return endpoints
 
 
-def _list_handlers(core: AutopilotCore, changed: Callable[[], None]) -> dict[int, ListHandlers]:
-    """The fence and rally lists of the mission protocol (mission_type 1 and 2), kept by the core's safety stage.
-    An upload is validated whole (fence_from_items / rally_from_items raise MissionItemError: the old list stays)."""
+def _list_handlers(core: AutopilotCore, changed: Callable[[], None],
+                   stored: StoredMission) -> dict[int, ListHandlers]:
+    """The fence and rally lists of the mission protocol (mission_type 1 and 2), kept by the core's safety stage
+    and in the vehicle's storage (fence.json, rally.json). An upload is validated whole (fence_from_items /
+    rally_from_items raise MissionItemError: the old list stays)."""
     stage = core.safety.geofence
 
     def fence_replaced(items: list[MissionItem]) -> None:
         fence = fence_from_items(items)
         stage.set_fence(fence)
+        stored.save(items, MissionType.FENCE)
         changed()
         log.info("fence of %d items accepted (%d polygons, %d circles)", len(items), len(fence.polygons),
                  len(fence.circles))
 
     def rally_replaced(items: list[MissionItem]) -> None:
         stage.set_rally(rally_from_items(items), items)
+        stored.save(items, MissionType.RALLY)
         changed()
         log.info("%d rally points accepted", len(items))
 
@@ -138,6 +142,20 @@ def _list_handlers(core: AutopilotCore, changed: Callable[[], None]) -> dict[int
                                             lambda: fence_replaced([])),
             MissionType.RALLY: ListHandlers(validate_rally_item, rally_replaced, lambda: stage.rally_items,
                                             lambda: rally_replaced([]))}
+
+
+def _load_lists(stored: StoredMission, lists: dict[int, ListHandlers]) -> None:
+    """The stored fence and rally lists installed at start (before the mission, which is checked against the
+    fence); a stored list that does not validate whole is reported and left empty."""
+    for mission_type in (MissionType.FENCE, MissionType.RALLY):
+        handlers = lists[mission_type]
+        items = stored.load(mission_type, handlers.validate_item)
+        if not items:
+            continue
+        try:
+            handlers.on_replaced(list(items))
+        except MissionItemError as exc:
+            stored.unusable(mission_type, str(exc), str(exc))
 
 
 class AutopilotShell:
@@ -163,25 +181,27 @@ class AutopilotShell:
         self.endpoints = endpoints
         self.hub = GcsHub(config.sysid, config.compid, endpoints, now)
 
+        self.stored_mission = StoredMission(config.storage, self.report)
+        lists = _list_handlers(core, self._invalidate, self.stored_mission)
         self.commands = CommandHandler(core, self.factory, self.snapshot, lambda: self.sim.alive(self._clock()))
         self.mission_protocol = MissionProtocol(
             config.sysid, config.compid, self._on_mission_replaced, self._get_mission, self._on_mission_clear,
             self._on_set_current, mission_current=lambda: self.factory.mission_current(self.snapshot()),
-            lists=_list_handlers(core, self._invalidate), mav=self.factory.mav)
+            lists=lists, mav=self.factory.mav)
         self.param_protocol = ParamProtocol(store, self._on_param_changed, sysid=config.sysid,
                                             compid=config.compid, mav=self.factory.mav)
         self.dispatcher = GcsDispatcher(self.hub, self.factory, self.commands, core, self.snapshot,
                                         (self.mission_protocol, self.param_protocol), BROADCAST)
         self.dispatcher.on_command = self._invalidate
 
-        self.stored_mission = StoredMission(config.storage, self.report)
-        stored = self.stored_mission.load()
-        if stored:
-            core.set_mission(stored)
 
         self._snap: Snapshot | None = None
         self._snap_key: tuple[int, int] = (-1, -1)
         self._epoch = 0
+        _load_lists(self.stored_mission, lists)
+        stored = self.stored_mission.load()
+        if stored:
+            core.set_mission(stored)
         self._next_tick = now
         self._next_heartbeat = now
         self._next_slow = now

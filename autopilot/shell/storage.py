@@ -1,4 +1,4 @@
-"""Persistent vehicle storage: one file per mission list type (mission, and fence and rally once they exist).
+"""Persistent vehicle storage: one file per mission list type (mission, fence, rally).
 
 A vehicle keeps its lists in one place (``--storage DIR``; see ``autopilot.__main__`` for the default),
 as PX4 keeps ``dataman`` and ArduPilot its EEPROM/``eeprom.bin`` beside the parameters: a list uploaded
@@ -222,9 +222,13 @@ class VehicleStorage:
         return path
 
 
+_LIST_NAMES: Final = {MissionType.MISSION: "mission", MissionType.FENCE: "fence", MissionType.RALLY: "rally"}
+
+
 class StoredMission:
-    """The shell's use of a storage for the mission: loaded once at start, saved on every change, and what was
-    wrong with a damaged file kept to be repeated (STATUSTEXT) to every ground station that connects.
+    """The shell's use of a storage for the mission (and the fence and rally lists, ``mission_type``): loaded
+    once at start, saved on every change, and what was wrong with a damaged file kept to be repeated
+    (STATUSTEXT) to every ground station that connects.
 
     ``report(severity, text)``: a failed save (stderr and STATUSTEXT, the shell's report).
     """
@@ -242,25 +246,31 @@ class StoredMission:
         self._links_seen = links
         return due
 
-    def load(self) -> tuple[MissionItem, ...]:
-        """The stored mission (validated; empty if none, or if the file is damaged: then logged and kept in
+    def load(self, mission_type: MissionType = MissionType.MISSION,
+             validate: Validator = validate_item) -> tuple[MissionItem, ...]:
+        """The stored list (validated; empty if none, or if the file is damaged: then logged and kept in
         :attr:`errors`)."""
         if self.storage is None:
             return ()
-        result = self.storage.load(MissionType.MISSION, validate_item)
+        result = self.storage.load(mission_type, validate)
         if result.error is not None:
-            log.error("stored mission unusable, starting empty: %s", result.error)
-            self.errors.append(f"Stored mission unusable, mission empty: {result.reason}")
+            self.unusable(mission_type, f"{result.error}", result.reason or "")
             return ()
         if result.items:
-            log.info("mission of %d items loaded from %s", len(result.items), result.path)
+            log.info("%s of %d items loaded from %s", _LIST_NAMES[mission_type], len(result.items), result.path)
         return result.items
 
-    def save(self, items: Sequence[MissionItem]) -> None:
+    def unusable(self, mission_type: MissionType, error: str, reason: str) -> None:
+        """A stored list that cannot be used (logged, and kept for the ground stations)."""
+        name = _LIST_NAMES[mission_type]
+        log.error("stored %s unusable, starting empty: %s", name, error)
+        self.errors.append(f"Stored {name} unusable, {name} empty: {reason}")
+
+    def save(self, items: Sequence[MissionItem], mission_type: MissionType = MissionType.MISSION) -> None:
         if self.storage is None:
             return
         try:
-            self.storage.save(MissionType.MISSION, items)
+            self.storage.save(mission_type, items)
         except OSError as exc:
-            self._report(MAV_SEVERITY_ERROR, f"cannot store the mission in {self.storage.directory}: "
-                                             f"{exc.strerror or exc}")
+            self._report(MAV_SEVERITY_ERROR, f"cannot store the {_LIST_NAMES[mission_type]} in "
+                                             f"{self.storage.directory}: {exc.strerror or exc}")

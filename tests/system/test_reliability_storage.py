@@ -83,3 +83,30 @@ def test_params_and_mission_share_the_storage_directory(tmp_path: Path) -> None:
             assert c.param_get("MPC_XY_CRUISE").value == pytest.approx(7.5)
             assert len(c.download_mission()) == 2
     assert sorted(p.name for p in storage.iterdir()) == ["mission.json", "params.params"]
+
+
+def test_fence_and_rally_lists_survive_kill_9_and_are_stored_apart(tmp_path: Path) -> None:
+    from groundstation.client import MAV_MISSION_TYPE_FENCE, MAV_MISSION_TYPE_RALLY
+
+    storage = tmp_path / "vehicle"
+    d = 4.5e-4  # about 50 m
+    fence = [MissionItem(command=5001, frame=0, x=HOME_LAT + dn, y=HOME_LON + de, z=0.0, param1=4.0)
+             for dn, de in ((d, d), (d, -d), (-d, -d), (-d, d))]  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+    rally = [MissionItem(command=5100, frame=3, x=HOME_LAT + 2e-4, y=HOME_LON, z=15.0),
+             MissionItem(command=5100, frame=3, x=HOME_LAT, y=HOME_LON - 2e-4, z=12.5)]  # MAV_CMD_NAV_RALLY_POINT
+    with Stack(tmp_path / "run", speed="10", autopilot_args=["--storage", str(storage)]) as stack:
+        with client(stack) as c:
+            c.upload_mission(fence, mission_type=MAV_MISSION_TYPE_FENCE)
+            c.upload_mission(rally, mission_type=MAV_MISSION_TYPE_RALLY)
+        assert (storage / "fence.json").exists() and (storage / "rally.json").exists()
+        assert not (storage / "mission.json").exists()  # GIVEN a fence and rally points (no mission)
+        stack.kill_autopilot()  # WHEN the autopilot is killed and started again with the same storage
+        stack.start_autopilot()
+        with client(stack) as c:
+            got_fence = c.download_mission(mission_type=MAV_MISSION_TYPE_FENCE)
+            got_rally = c.download_mission(mission_type=MAV_MISSION_TYPE_RALLY)
+            got_mission = c.download_mission()
+    assert same_items(got_fence, fence) == [] and same_items(got_rally, rally) == []  # THEN both came back
+    assert got_mission == []
+    log = stack.log_text()
+    assert "fence of 4 items loaded from" in log and "rally of 2 items loaded from" in log
