@@ -81,6 +81,8 @@ MAV_RESULT_UNSUPPORTED = 3
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_OPERATION_CANCELLED = 15
 MAV_MISSION_TYPE_MISSION = 0
+MAV_MISSION_TYPE_FENCE = 1
+MAV_MISSION_TYPE_RALLY = 2
 MAV_DO_REPOSITION_FLAGS_CHANGE_MODE = 1
 DISARM_FORCE_MAGIC = 21196
 MAV_FRAME_GLOBAL_INT = 5
@@ -500,39 +502,42 @@ class MissionClient(_Commands):
     """The mission part of :class:`VehicleClient`: upload, download, clear (the MAVLink mission protocol)."""
 
 
-    def _is_mission_msg(self, m: Any, kinds: Iterable[str]) -> bool:
+    def _is_mission_msg(self, m: Any, kinds: Iterable[str], mission_type: int = MAV_MISSION_TYPE_MISSION) -> bool:
         return (m.get_type() in kinds and self._addressed_to_us(m)
-                and getattr(m, "mission_type", MAV_MISSION_TYPE_MISSION) == MAV_MISSION_TYPE_MISSION)
+                and getattr(m, "mission_type", MAV_MISSION_TYPE_MISSION) == mission_type)
 
-    def _send_item(self, item: MissionItem, seq: int, legacy: bool) -> None:
+    def _send_item(self, item: MissionItem, seq: int, legacy: bool,
+                   mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
         ident = self._require_identity()
         if legacy:
             self.mav.mission_item_send(ident.sysid, ident.compid, seq, item.frame, item.command, int(item.current),
                                        int(item.autocontinue), item.param1, item.param2, item.param3, item.param4,
-                                       item.x, item.y, item.z, MAV_MISSION_TYPE_MISSION)
+                                       item.x, item.y, item.z, mission_type)
             return
         x, y = to_int_xy(item)
         self.mav.mission_item_int_send(ident.sysid, ident.compid, seq, item.frame, item.command, int(item.current),
                                        int(item.autocontinue), item.param1, item.param2, item.param3, item.param4,
-                                       x, y, item.z, MAV_MISSION_TYPE_MISSION)
+                                       x, y, item.z, mission_type)
 
     def upload_mission(self, items: Sequence[MissionItem],
-                       progress: Callable[[int, int], None] | None = None) -> None:
+                       progress: Callable[[int, int], None] | None = None,
+                       mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
         """Upload ``items`` as the vehicle's mission (seq 0..n-1); an empty list clears it.
+
+        ``mission_type`` picks the list: MISSION (0), FENCE (1) or RALLY (2).
 
         ``progress(items_sent, total)`` after each item. RefusedError with the MISSION_ACK type name and the seq
         the vehicle stopped at; ProtocolTimeoutError when it stops answering (then MISSION_ACK OPERATION_CANCELLED
-        is sent, and the vehicle keeps its old mission). Retries adapt to the link (:mod:`groundstation.transfer`).
+        is sent, and the vehicle keeps its old list). Retries adapt to the link (:mod:`groundstation.transfer`).
         """
         from groundstation import transfer
 
         try:
-            transfer.upload_mission(self, items, progress)
+            transfer.upload_mission(self, items, progress, mission_type)
         except ProtocolTimeoutError as exc:
             ident = self._require_identity()
-            self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED,
-                                      MAV_MISSION_TYPE_MISSION)
-            raise ProtocolTimeoutError(f"{exc}; the vehicle keeps its old mission") from None
+            self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED, mission_type)
+            raise ProtocolTimeoutError(f"{exc}; the vehicle keeps its old list") from None
 
     def _item_from_msg(self, m: Any) -> MissionItem:
         if m.get_type() == "MISSION_ITEM_INT":
@@ -545,22 +550,23 @@ class MissionClient(_Commands):
                            param2=m.param2, param3=m.param3, param4=m.param4, autocontinue=bool(m.autocontinue),
                            current=bool(m.current))
 
-    def download_mission(self, progress: Callable[[int, int], None] | None = None) -> list[MissionItem]:
-        """The vehicle's mission: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT per seq (several at
-        once), MISSION_ACK (:mod:`groundstation.transfer`)."""
+    def download_mission(self, progress: Callable[[int, int], None] | None = None,
+                         mission_type: int = MAV_MISSION_TYPE_MISSION) -> list[MissionItem]:
+        """The vehicle's mission (or fence, rally list): MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT
+        per seq (several at once), MISSION_ACK (:mod:`groundstation.transfer`)."""
         from groundstation import transfer
 
-        return transfer.download_mission(self, progress)
+        return transfer.download_mission(self, progress, mission_type)
 
-    def clear_mission(self) -> None:
-        """MISSION_CLEAR_ALL until MISSION_ACK (RefusedError if its type is not ACCEPTED)."""
+    def clear_mission(self, mission_type: int = MAV_MISSION_TYPE_MISSION) -> None:
+        """MISSION_CLEAR_ALL (of ``mission_type``) until MISSION_ACK (RefusedError if its type is not ACCEPTED)."""
         from groundstation import transfer
 
         ident = self._require_identity()
         ack = transfer.param_exchange(
             self, "mission clear",
-            lambda: self.mav.mission_clear_all_send(ident.sysid, ident.compid, MAV_MISSION_TYPE_MISSION),
-            lambda m: self._is_mission_msg(m, ("MISSION_ACK",)))
+            lambda: self.mav.mission_clear_all_send(ident.sysid, ident.compid, mission_type),
+            lambda m: self._is_mission_msg(m, ("MISSION_ACK",), mission_type))
         if ack is None:
             raise ProtocolTimeoutError(f"mission clear: no MISSION_ACK after {transfer.MAX_RETRIES} retries")
         if ack.type != MAV_MISSION_ACCEPTED:

@@ -8,14 +8,18 @@
   idempotent, valid-but-not-now DENIED, may-pass-soon TEMPORARILY_REJECTED);
 - steps the mode machine once per frame (:meth:`Commander.step`): the land detector's touchdown, auto-disarm
   (COM_DISARM_LAND, COM_DISARM_PRFLT), takeoff complete, and the mission bridge in MISSION mode;
-- arbitrates failsafes. The link-loss rules (GCS link loss NAV_DLL_ACT while flying, offboard loss COM_OBL_ACT in
-  OFFBOARD) are the small part below ``failsafes``; what they decide goes through one hook,
-  :meth:`Commander.failsafe_action`, which issues the action as a record with source
-  :attr:`~autopilot.flight.commands.CommandSource.FAILSAFE` (Hold when the action is refused). The failsafe state
-  machine (:mod:`autopilot.flight.failsafe`) replaces the two rules and feeds the same hook.
+- runs the failsafes once per frame after the mode machine (:meth:`Commander.run_safety`): the safety stage
+  (:mod:`autopilot.flight.safety`: the geofence check and the failsafe state machine of
+  :mod:`autopilot.flight.failsafe`, PX4 semantics: GCS link, battery, geofence, position loss, stalled simulator
+  link, offboard loss) decides; what it decides goes through one hook, :meth:`Commander.failsafe_action`, which
+  issues the action as a record with source :attr:`~autopilot.flight.commands.CommandSource.FAILSAFE` (RTL falls
+  back to Land, anything refused to Hold). A mode command from anyone else through :meth:`Commander.apply` is
+  the user's takeover. Arming is refused outside an enabled geofence or with the battery critical, a mission
+  leaving the fence is refused at start (the item named), RTL goes to the nearest of home and the rally
+  points (RTL_TYPE), and DO_FENCE_ENABLE is the :class:`~autopilot.flight.commands.EnableGeofence` record.
 
-Its config (:class:`CommanderConfig`) is pushed by the core when the parameters change; the link-loss action
-parameters are decoded there, once, into the command record types they issue.
+Its config (:class:`CommanderConfig`) is pushed by the core when the parameters change (the safety stage's by
+:meth:`autopilot.flight.safety.SafetyStage.configure`).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from autopilot.flight.commands import (
     Command,
     CommandSource,
     Disarm,
+    EnableGeofence,
     Hold,
     InjectFailure,
     Land,
@@ -49,26 +54,29 @@ from autopilot.flight.commands import (
 from autopilot.flight.control_chain import ControlChain
 from autopilot.flight.estimation_stage import EstimationStage
 from autopilot.flight.events import EventLog, ModeChanged
+from autopilot.flight.failsafe import FailsafeAction
 from autopilot.flight.land_detector import LandDetector
 from autopilot.flight.mission_bridge import MissionBridge
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.flight.preflight import Preflight
+from autopilot.flight.safety import SafetyInputs, SafetyStage
 from autopilot.guidance.planner import Guidance, Phase
 from autopilot.guidance.trajectory import TrajectoryError
 from autopilot.hil.sensor_adapter import TruthState
 from autopilot.model.frames import geodetic_from_ned, ned_from_geodetic
 from autopilot.model.params import ParamStore
-from autopilot.model.types import VehicleState
+from autopilot.model.types import ZERO3, Vec3, VehicleState
 from autopilot.model.vehicle import Airframe
 
-FailsafeRecord = type[Hold] | type[Land] | type[ReturnToLaunch]
-"""What a failsafe may issue (with source FAILSAFE)."""
-
-_OBL_ACTIONS: dict[int, FailsafeRecord] = {0: Hold, 1: Land, 2: ReturnToLaunch}
-"""COM_OBL_ACT (PX4): 0 hold, 1 land, 2 RTL."""
-_DLL_ACTIONS: dict[int, FailsafeRecord] = {1: Hold, 2: ReturnToLaunch, 3: Land}
-"""NAV_DLL_ACT: 0 none (absent here), 1 hold, 2 RTL, 3 land."""
-_FS_NAMES: dict[type, str] = {Hold: "hold", Land: "land", ReturnToLaunch: "rtl"}
+_FAILSAFE = CommandSource.FAILSAFE
+_USER_MODE_COMMANDS = (Takeoff, Land, ReturnToLaunch, Hold, SetMode, StartMission, Reposition)
+"""Commands that choose a mode: from anyone but a failsafe, a takeover of a failsafe's Hold, RTL or Land."""
+_FAILSAFE_RECORDS: dict[FailsafeAction, Command] = {FailsafeAction.HOLD: Hold(_FAILSAFE),
+                                                    FailsafeAction.RTL: ReturnToLaunch(_FAILSAFE),
+                                                    FailsafeAction.LAND: Land(_FAILSAFE)}
+_RESUMES: dict[FlightMode, Command] = {FlightMode.MISSION: StartMission(None, _FAILSAFE),
+                                       FlightMode.RTL: ReturnToLaunch(_FAILSAFE), FlightMode.LAND: Land(_FAILSAFE)}
+"""The user's mode resumed when the failsafe ends (a Hold of the failsafe is left for it)."""
 # Enum members used on every frame, as module globals (a class attribute lookup on an Enum costs ~0.1 us).
 _ON_GROUND = MavLandedState.ON_GROUND
 _MODE_MISSION = FlightMode.MISSION
@@ -84,16 +92,10 @@ class CommanderConfig:
     """COM_DISARM_LAND: auto-disarm this long after touchdown (< 0: never)."""
     disarm_preflight_s: float
     """COM_DISARM_PRFLT: auto-disarm when armed this long without a takeoff (< 0: never)."""
-    offboard_loss_action: FailsafeRecord
-    """COM_OBL_ACT decoded (an unknown value: Hold)."""
-    gcs_loss_action: FailsafeRecord | None
-    """NAV_DLL_ACT decoded (0 or unknown: None, no action)."""
 
     @classmethod
     def from_params(cls, p: ParamStore) -> CommanderConfig:
-        return cls(p.get("COM_DISARM_LAND"), p.get("COM_DISARM_PRFLT"),
-                   _OBL_ACTIONS.get(int(round(p.get("COM_OBL_ACT"))), Hold),
-                   _DLL_ACTIONS.get(int(round(p.get("NAV_DLL_ACT")))))
+        return cls(p.get("COM_DISARM_LAND"), p.get("COM_DISARM_PRFLT"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +109,7 @@ class CommanderStages:
     bridge: MissionBridge
     events: EventLog
     estimation: EstimationStage
+    safety: SafetyStage
 
 
 class Commander:
@@ -120,6 +123,7 @@ class Commander:
         self.pre, self.land, self.chain = stages.pre, stages.land, stages.chain
         self.guidance, self.bridge, self.events = stages.guidance, stages.bridge, stages.events
         self.estimation = stages.estimation
+        self.safety = stages.safety
         self.controller_name = controller_name
         self._mode = FlightMode.READY
         self.reset()
@@ -162,11 +166,35 @@ class Commander:
         return self.land.landed is _ON_GROUND
 
     def arming_check(self) -> CommandReason:
-        """Why arming would be refused now (NONE: it would pass); the estimator's own checks last."""
+        """Why arming would be refused now (NONE: it would pass): the pre-flight checks, then the safety stage's
+        (outside an enabled geofence, battery critical); the estimator's own checks before them."""
         reason = self.pre.arming_check(self.state is not None, self.on_ground())
-        if reason is CommandReason.NONE and self.estimation.preflight_failure() is not None:
+        if reason is not CommandReason.NONE or self.state is None or self.pre.home_ned is None:
+            return reason
+        if self.estimation.preflight_failure() is not None:
             return CommandReason.ESTIMATOR_NOT_READY
-        return reason
+        return self.safety.arming_refusal(self.pre.home, self.pos_rel_home())
+
+    def pos_rel_home(self) -> Vec3:
+        """The position relative to home (NED, m; zeros before home is set)."""
+        h, st = self.pre.home_ned, self.state
+        if h is None or st is None:
+            return ZERO3
+        p = st.pos_ned_m
+        return (p[0] - h[0], p[1] - h[1], p[2] - h[2])
+
+    def rtl_target_ned(self) -> Vec3:
+        """Where RTL lands: the nearest of home and the rally points (RTL_TYPE), at home's ground height."""
+        home, home_ned, origin = self.pre.home, self.pre.home_ned, self.pre.origin
+        assert home is not None and home_ned is not None and origin is not None
+        if self.state is None:
+            return home_ned
+        lat, lon, _ = self.estimation.geodetic(self.state, origin, self.truth)
+        dest = self.safety.rtl_target(home, lat, lon)
+        if dest is home:
+            return home_ned
+        n, e, _ = ned_from_geodetic(origin, dest.lat_deg, dest.lon_deg, home.alt_m)
+        return (n, e, home_ned[2])
 
     def no_frame(self) -> CommandResult | None:
         if self.state is None:
@@ -182,7 +210,10 @@ class Commander:
         handler = _HANDLERS.get(type(command))
         if handler is None:
             return CommandResult.unsupported(CommandReason.UNSUPPORTED_COMMAND, f"command {command!r} not supported")
-        return handler(self, command, self.now_s if t_s is None else t_s)
+        result = handler(self, command, self.now_s if t_s is None else t_s)
+        if result.accepted and isinstance(command, _USER_MODE_COMMANDS) and command.source is not _FAILSAFE:
+            self.safety.user_mode(self._mode)
+        return result
 
     def plan(self, what: str, plan: Callable[[], None]) -> CommandResult:
         """Run a guidance plan; a generator refusing its input (TrajectoryError) is reported, and the vehicle holds."""
@@ -262,35 +293,47 @@ class Commander:
                 self.set_mode(FlightMode.HOLD)  # keeps the plan: it ends in a hold at the top
                 self.events.text(MavSeverity.INFO, "Takeoff complete")
 
-    # ---- failsafes: today's two link-loss rules (autopilot.flight.failsafe replaces them) -------
-    def offboard_link_lost(self) -> None:
-        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
-        self.offboard_target = None
-        if self._mode is not FlightMode.OFFBOARD:
+    # ---- failsafes (the safety stage decides; its actions are records with source FAILSAFE) ------------
+    def run_safety(self, battery_remaining: float, pos_horiz_valid: bool, pos_horiz_accuracy_m: float) -> None:
+        """The failsafes at the last frame's time (every frame after :meth:`step`, and while the simulator link
+        is stalled): the fence check and the failsafe machine; its texts, its action, or the user's mode resumed."""
+        state = self.state
+        if state is None:
             return
-        self.events.text(MavSeverity.WARNING, "Offboard setpoints lost")
-        self.failsafe_action(self.config.offboard_loss_action)
+        out = self.safety.step(self.now_s, SafetyInputs(
+            self.armed, self.flying, self._mode, self.pre.home, self.pos_rel_home(), state.vel_ned_m_s,
+            battery_remaining, pos_horiz_valid, pos_horiz_accuracy_m, self.offboard_target is None))
+        for ev in out.events:
+            self.events.text(ev.severity, ev.text)
+        if out.command is not None:
+            self.failsafe_action(out.command)
+        elif out.resume_user_mode and self.armed and self.flying:
+            resume = _RESUMES.get(self.safety.resume_mode)
+            if resume is not None:
+                self.apply(resume)
 
-    def gcs_link_lost(self) -> None:
-        """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
-        action = self.config.gcs_loss_action
-        if action is None or not (self.armed and self.flying):
+    def failsafe_action(self, action: FailsafeAction) -> None:
+        """The hook every failsafe decision goes through: ``action`` issued with source FAILSAFE; RTL falls back
+        to Land, anything refused to Hold."""
+        if action is FailsafeAction.DISARM:
+            self.apply(Disarm(True, _FAILSAFE))
             return
-        self.events.text(MavSeverity.WARNING, "GCS link lost")
-        self.failsafe_action(action)
-
-    def failsafe_action(self, action: FailsafeRecord) -> None:
-        """The hook every failsafe decision goes through: ``action`` issued with source FAILSAFE (Hold if refused).
-
-        On the ground nothing is flown; OFFBOARD is left (HOLD armed, READY disarmed)."""
-        if not (self.armed and self.flying):
-            if self._mode is FlightMode.OFFBOARD:
-                self.set_mode(FlightMode.HOLD if self.armed else FlightMode.READY)
+        record = _FAILSAFE_RECORDS.get(action)
+        if record is None:
             return
-        result = self.apply(action(CommandSource.FAILSAFE))
+        result = self.apply(record)
+        if not result.accepted and action is FailsafeAction.RTL:
+            result = self.apply(Land(_FAILSAFE))
         if not result.accepted:
-            self.apply(Hold(CommandSource.FAILSAFE))
-        self.events.text(MavSeverity.WARNING, f"Failsafe: {_FS_NAMES[action]}")
+            self.apply(Hold(_FAILSAFE))
+
+    def offboard_link_lost(self) -> None:
+        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): the stream is not live any more.
+        Flying, the failsafe (COM_OBL_ACT) is the safety stage's (the core runs it at once); on the ground
+        OFFBOARD is left (HOLD armed, READY disarmed)."""
+        self.offboard_target = None
+        if self._mode is FlightMode.OFFBOARD and not (self.armed and self.flying):
+            self.set_mode(FlightMode.HOLD if self.armed else FlightMode.READY)
 
 
 # ---- the command handlers (one per record type; applied at the last frame's simulated time) -------------------
@@ -397,7 +440,7 @@ def _rtl(c: Commander, cmd: ReturnToLaunch, t_s: float) -> CommandResult:
         return CommandResult.ok(CommandReason.ALREADY_RETURNING)
     assert c.state is not None and c.pre.home_ned is not None
     c.set_mode(FlightMode.RTL)
-    state, home, radius = c.state, c.pre.home_ned, c.bridge.sequencer.config.acc_radius_m
+    state, home, radius = c.state, c.rtl_target_ned(), c.bridge.sequencer.config.acc_radius_m
     result = c.plan("RTL", lambda: c.guidance.plan_rtl(t_s, state, home, radius))
     if result.accepted:
         c.events.text(MavSeverity.INFO, "Returning to launch")
@@ -458,6 +501,9 @@ def _start_mission(c: Commander, cmd: StartMission, t_s: float) -> CommandResult
                                     f"mission denied: item {first_seq} not in 0..{seq.total - 1}")
     if c.mode is FlightMode.MISSION and seq.state is MissionState.ACTIVE and first_seq is None:
         return CommandResult.ok(CommandReason.MISSION_ALREADY_RUNNING)
+    why = c.safety.mission_refusal(c.pre.home or c.pre.origin, seq.items)
+    if why is not None:
+        return CommandResult.denied(CommandReason.MISSION_LEAVES_GEOFENCE, f"mission denied: {why}")
     if not c.armed:
         if first_seq is not None:
             seq.set_current(first_seq)
@@ -582,11 +628,19 @@ def _inject_failure(c: Commander, cmd: InjectFailure, t_s: float) -> CommandResu
     return c.estimation.inject(cmd, c.params, c.events)
 
 
+def _enable_geofence(c: Commander, cmd: EnableGeofence, t_s: float) -> CommandResult:
+    """MAV_CMD_DO_FENCE_ENABLE: with the fence disabled no breach is reported or acted on."""
+    c.safety.geofence.enable(cmd.enabled)
+    c.events.text(MavSeverity.INFO, "Geofence enabled" if cmd.enabled else "Geofence disabled")
+    return CommandResult.ok()
+
+
 _HANDLERS: dict[type, Callable[[Commander, Any, float], CommandResult]] = {
     Arm: _arm, Disarm: _disarm, Takeoff: _takeoff, Land: _land, ReturnToLaunch: _rtl, Hold: _hold,
     SetMode: _set_mode, StartMission: _start_mission, SetCurrentItem: _set_current_item,
     ChangeSpeed: _change_speed, Reposition: _reposition, SetOffboardTarget: _set_offboard_target,
     SetController: _set_controller, SetParam: _set_param, InjectFailure: _inject_failure,
+    EnableGeofence: _enable_geofence,
 }
 
-__all__ = ["Commander", "CommanderConfig", "CommanderStages", "FailsafeRecord"]
+__all__ = ["Commander", "CommanderConfig", "CommanderStages"]

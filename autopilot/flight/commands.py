@@ -172,11 +172,19 @@ class InjectFailure:
     unit: int
     failure_type: int
     instance: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class EnableGeofence:
+    """MAV_CMD_DO_FENCE_ENABLE: ``enabled`` False disables the geofence (no breach is reported or acted on)."""
+
+    enabled: bool
     source: CommandSource = _GCS
 
 
 Command = (Arm | Disarm | Takeoff | Land | ReturnToLaunch | Hold | SetMode | StartMission | SetCurrentItem
-           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam | InjectFailure)
+           | ChangeSpeed | Reposition | SetOffboardTarget | SetController | SetParam | InjectFailure
+           | EnableGeofence)
 """Every command the flight core takes."""
 
 
@@ -188,6 +196,7 @@ __all__ = [
     "CommandResult",
     "CommandSource",
     "Disarm",
+    "EnableGeofence",
     "Hold",
     "InjectFailure",
     "Land",

@@ -24,6 +24,9 @@ Per frame, :meth:`AutopilotCore.step` runs, in this order:
      (:mod:`autopilot.flight.land_detector`) and touchdown, auto-disarm, takeoff complete, and in MISSION mode
      the mission bridge (:mod:`autopilot.flight.mission_bridge`: the sequencer says what to fly, guidance is
      given each new target once, DO items come back as command records through ``apply``);
+     then the failsafes (:meth:`~autopilot.flight.commander.Commander.run_safety`: the safety stage,
+     :mod:`autopilot.flight.safety`, with the battery's charge and the estimator's status; its actions come back
+     as Hold/RTL/Land/Disarm records with source FAILSAFE through ``apply``);
   6. guidance (:mod:`autopilot.guidance.planner`), its trajectory sampled at the current time;
   7. the control chain (:class:`autopilot.flight.control_chain.ControlChain`: wind estimator, controller, mixer,
      saturation fed back), shared with the trajectory follower; idle motors armed on the ground, off disarmed;
@@ -31,8 +34,9 @@ Per frame, :meth:`AutopilotCore.step` runs, in this order:
   9. the reply: ``HIL_ACTUATOR_CONTROLS`` with the motor commands in ``controls[0..3]`` when armed
      (all zero when disarmed), ``mode`` = 1 (custom mode enabled) | 128 when armed, ``flags`` = 1 (lockstep).
 
-The link-loss failsafes (:meth:`AutopilotCore.gcs_link_lost`, :meth:`AutopilotCore.offboard_link_lost`, called by
-the shell) are the commander's too; they act through its one failsafe hook.
+The failsafes are the commander's: the shell gives the safety stage (``AutopilotCore.safety``) its wall-clock
+link times, calls :meth:`AutopilotCore.offboard_link_lost` when the setpoint stream stops and
+:meth:`AutopilotCore.poll_safety` while the simulator link is stalled.
 
 Home and origin: the origin of the NED frame is the first frame's position (the sim starts at home, on the
 ground); home is set at the first valid GPS (a HIL_GPS with fix_type >= 3 within the last second of simulated
@@ -91,6 +95,7 @@ from autopilot.flight.land_detector import LandDetector, LandDetectorConfig
 from autopilot.flight.mission_bridge import MissionBridge
 from autopilot.flight.modes import CommandReason, CommandResult, FlightMode, MavLandedState, MavSeverity, MissionState
 from autopilot.flight.preflight import Preflight
+from autopilot.flight.safety import SafetyStage, SafetyStatus
 from autopilot.guidance.planner import Guidance, GuidanceLimits
 from autopilot.hil.records import (
     FLAG_LOCKSTEP,
@@ -165,6 +170,8 @@ class VehicleStatus:
     odometry_covariance: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     """ODOMETRY's pose and velocity covariances (21 each) from the EKF; None on the truth."""
     estimator_resets: int = 0
+    safety: SafetyStatus | None = None
+    """The failsafes, the battery warning level and the geofence (:class:`autopilot.flight.safety.SafetyStatus`)."""
 
     @property
     def in_air(self) -> bool:
@@ -212,8 +219,10 @@ class AutopilotCore:
         self._events = EventLog()
         self._bridge = MissionBridge(SequencerConfig.from_params(params), self._guidance, self._pre, self._events)
         self._battery = BatteryModel(BatteryConfig.from_params(params))
+        self.safety = SafetyStage(params)
+        """The failsafe state machine and the geofence (the shell feeds it the wall-clock link times)."""
         stages = CommanderStages(self._pre, self._land, self._chain, self._guidance, self._bridge, self._events,
-                                 self._est)
+                                 self._est, self.safety)
         self._cmd = Commander(airframe, params, CommanderConfig.from_params(params), stages, controller)
         self._wind_type = 0
         self._params_version = -1
@@ -233,6 +242,7 @@ class AutopilotCore:
         self._guidance.clear()
         self._guidance.reset_speeds()
         self._battery.reset()
+        self.safety.reset()
 
     def _sync_params(self) -> None:
         """Step 3 of the module docstring: typed configs pushed to the stages, enum parameters decoded."""
@@ -245,6 +255,7 @@ class AutopilotCore:
         self._cmd.configure(CommanderConfig.from_params(p))
         self._land.configure(LandDetectorConfig.from_params(p))
         self._battery.configure(BatteryConfig.from_params(p))
+        self.safety.configure(p)
         self._est.configure(p, self._events)
         we = int(round(p.get("WE_TYPE")))
         if we != self._wind_type:
@@ -281,8 +292,7 @@ class AutopilotCore:
             cmd.set_home_here()
             self._events.text(MavSeverity.INFO, "Home position set")
         cmd.step(t, state)
-        if self._est.position_lost(cmd.armed, cmd.flying, self._events):
-            cmd.failsafe_action(Land)
+        self._run_safety()
         commands = self._control(t, dt_s, state)
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | (MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
         return HilActuatorControls(t_us, commands + _UNUSED_CONTROLS, mode, FLAG_LOCKSTEP)
@@ -371,16 +381,20 @@ class AutopilotCore:
         return self.apply(SetController(name))
 
     # ---- failsafes (the commander's; a parameter set since the last frame counts already) ----------
-    def offboard_link_lost(self) -> None:
-        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT in OFFBOARD."""
-        if self._cmd.mode is FlightMode.OFFBOARD:
-            self._sync_params()
-        self._cmd.offboard_link_lost()
+    def _run_safety(self) -> None:
+        est = self._est.estimator.status
+        self._cmd.run_safety(0.01 * self._battery.estimate.remaining_pct, est.pos_horiz_valid,
+                             est.pos_horiz_accuracy_m)
 
-    def gcs_link_lost(self) -> None:
-        """The shell saw every GCS go quiet (COM_DL_LOSS_T, wall clock): NAV_DLL_ACT while flying."""
+    def poll_safety(self) -> None:
+        """Run the failsafes without a new frame (the shell calls this while the simulator link is stalled)."""
         self._sync_params()
-        self._cmd.gcs_link_lost()
+        self._run_safety()
+
+    def offboard_link_lost(self) -> None:
+        """The shell saw the setpoint stream stop (COM_OF_LOSS_T, wall clock): COM_OBL_ACT acts at once."""
+        self._cmd.offboard_link_lost()
+        self.poll_safety()
 
     # ---- mission management ---------------------------------------------------------------------
     @property
@@ -464,6 +478,7 @@ class AutopilotCore:
             tracking_error_m=math.dist(sp.pos_ned_m, pos) if sp is not None else 0.0,
             controller=cmd.controller_name, offboard_stream_live=cmd.offboard_target is not None,
             **self._est.report(),
+            safety=self.safety.status(),
         )
 
     def _alt_rel_m(self) -> float:

@@ -1,9 +1,10 @@
 """The estimation stage: the sensors as the vehicle sees them, the estimator EST_SOURCE selects, and its watch.
 
 Per frame the core asks it for the frame's SI sensors (:func:`autopilot.hil.sensor_adapter.sensor_frame_from_sim`,
-then MAV_CMD_INJECT_FAILURE's failed sensors, :mod:`autopilot.hil.failure_injection`), the estimate
-(:meth:`update`) and, after the mode machine, whether the position estimate was just lost (PX4: no aiding for
-EKF2_NOAID_TOUT makes the local position invalid and the commander descends). It also gives the arming
+then MAV_CMD_INJECT_FAILURE's failed sensors, :mod:`autopilot.hil.failure_injection`) and the estimate
+(:meth:`update`); the estimator's status (a position invalid after EKF2_NOAID_TOUT without aiding) feeds the
+failsafe state machine's position-loss condition (:mod:`autopilot.flight.failsafe`, COM_POS_FS_*).
+It also gives the arming
 check its estimator reason, the geodetic position of the estimate (the truth's exactly with EST_SOURCE = 0),
 the motor outputs after an injected motor failure, and the estimator's part of the status snapshot.
 
@@ -43,12 +44,10 @@ class EstimationStage:
         self.estimator: Estimator = TruthEstimator()
         self.source = EstimatorSource.TRUTH
         self.failures = FailureInjector()
-        self.pos_valid = False
 
     def reset(self) -> None:
         """Simulator reset: the filter restarts (injected failures stay, as on PX4 until cleared)."""
         self.estimator.reset()
-        self.pos_valid = False
 
     def configure(self, params: ParamStore, events: EventLog) -> None:
         """EST_SOURCE decoded once per parameter change; the EKF's config pushed."""
@@ -73,22 +72,6 @@ class EstimationStage:
     def motors(self, commands: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
         """The motor outputs after an injected motor failure."""
         return self.failures.motors(commands) if self.failures.active else commands
-
-    def position_lost(self, armed: bool, flying: bool, events: EventLog) -> bool:
-        """True once when the EKF's horizontal position becomes invalid in flight (the caller lands); the
-        loss and the regain are said. Never with the truth (always valid)."""
-        if self.source is not EstimatorSource.EKF:
-            return False
-        valid = self.estimator.status.pos_horiz_valid
-        if valid == self.pos_valid:
-            return False
-        self.pos_valid = valid
-        if not valid and armed and flying:
-            events.text(MavSeverity.CRITICAL, "Position estimate lost (no GPS aiding): landing")
-            return True
-        if valid and armed:
-            events.text(MavSeverity.INFO, "Position estimate regained")
-        return False
 
     def preflight_failure(self) -> str | None:
         """Why the estimator is not ready to arm (None: it is)."""

@@ -39,6 +39,7 @@ from autopilot.mission.sequencer import (
     SpeedChange,
 )
 from autopilot.mission.sequencer import Land as LandTarget
+from autopilot.model.frames import Vec3
 from autopilot.model.types import VehicleState
 
 _MISSION_ACTIVE = MissionState.ACTIVE
@@ -57,6 +58,8 @@ class MissionHost(Protocol):
     def apply(self, command: Command, t_s: float | None = None) -> CommandResult: ...
 
     def plan(self, what: str, plan: Callable[[], None]) -> CommandResult: ...
+
+    def rtl_target_ned(self) -> Vec3: ...
 
 
 class MissionBridge:
@@ -160,7 +163,7 @@ class MissionBridge:
                 g.plan_land(t, state, home_ned[2], target.pos_ned_m, target.yaw_rad)
         elif isinstance(target, ReturnHome):
             if host.flying:
-                g.plan_rtl(t, state, home_ned, radius)
+                g.plan_rtl(t, state, host.rtl_target_ned(), radius)  # the nearest of home and the rally points
         elif isinstance(target, HoldHere) and host.flying and g.final_point() is None:
             g.plan_hold(t, state)
         elif isinstance(target, HoldHere) and host.flying:

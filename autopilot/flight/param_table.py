@@ -13,6 +13,9 @@ Each module declares its parameters next to the code that uses them; this module
 - :mod:`autopilot.hil.failure_injection` (SYS_FAILURE_EN),
 - :mod:`autopilot.model.vehicle_setup` (PX4's setup facts: SYS_AUTOSTART, CAL_ACC0_ID, CAL_GYRO0_ID, CAL_MAG0_ID,
   COM_RC_IN_MODE; fixed).
+- :mod:`autopilot.flight.failsafe` (COM_FAIL_ACT_T, COM_LOW_BAT_ACT, BAT_*_THR, GF_*, COM_POS_FS_*, COM_SIMLNK_*),
+- :mod:`autopilot.mission.fence` (RTL_TYPE),
+- :mod:`autopilot.flight.battery` again (its testing parameters SIM_BAT_*).
 
 New modules with parameters are added here, at the end (indices of existing parameters stay stable).
 A name declared twice raises at import (:class:`autopilot.model.params.ParamStore` checks).
@@ -24,16 +27,17 @@ from autopilot import control
 from autopilot.control import mixer
 from autopilot.estimation import base as estimation
 from autopilot.estimation import eskf_params
-from autopilot.flight import battery, core
+from autopilot.flight import battery, core, failsafe
 from autopilot.guidance import planner as guidance
 from autopilot.hil import failure_injection
-from autopilot.mission import sequencer
+from autopilot.mission import fence, sequencer
 from autopilot.model import vehicle_setup
 from autopilot.model.params import ParamSpec, ParamStore
 
 ALL_PARAMS: tuple[ParamSpec, ...] = (
     control.PARAMS + mixer.PARAMS + guidance.PARAMS + sequencer.PARAMS + core.PARAMS + battery.PARAMS
     + estimation.PARAMS + vehicle_setup.PARAMS + eskf_params.PARAMS + failure_injection.PARAMS
+    + failsafe.PARAMS + fence.PARAMS + battery.SIM_PARAMS
 )
 
 

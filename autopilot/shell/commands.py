@@ -54,6 +54,7 @@ from autopilot.flight.commands import (
     Arm,
     ChangeSpeed,
     Disarm,
+    EnableGeofence,
     Hold,
     InjectFailure,
     Land,
@@ -234,6 +235,12 @@ class CommandHandler:
         if c == m2.MAV_CMD_INJECT_FAILURE:
             return InjectFailure(int(p[0]), int(p[1]), int(p[2])) if not any(map(_nan, p[:3])) else \
                 CommandResult.denied(_BAD, "INJECT_FAILURE: unit, type and instance must be numbers")
+        if c == m2.MAV_CMD_DO_FENCE_ENABLE:  # p1: 0 disable, 1 enable, 2 disable the floor only (no floor here)
+            if p[0] in (0.0, 1.0):
+                return EnableGeofence(p[0] == 1.0)
+            if p[0] == 2.0:
+                return CommandResult.ok(text="no fence floor to disable")
+            return CommandResult.denied(_BAD, f"DO_FENCE_ENABLE: param1 must be 0, 1 or 2, got {p[0]:g}")
         if c == m2.MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] == 0:
                 return Hold()

@@ -6,22 +6,7 @@ import pytest
 
 from autopilot.flight.battery import BatteryConfig, BatteryModel
 from autopilot.flight.commander import CommanderConfig
-from autopilot.flight.commands import Hold, Land, ReturnToLaunch
 from autopilot.flight.param_table import make_param_store
-
-
-@pytest.mark.parametrize(("value", "action"), [(0, None), (1, Hold), (2, ReturnToLaunch), (3, Land)])
-def test_nav_dll_act_decoded_into_the_record_it_issues(value: int, action: type | None) -> None:
-    p = make_param_store()
-    p.set("NAV_DLL_ACT", value)
-    assert CommanderConfig.from_params(p).gcs_loss_action is action
-
-
-@pytest.mark.parametrize(("value", "action"), [(0, Hold), (1, Land), (2, ReturnToLaunch)])
-def test_com_obl_act_decoded_into_the_record_it_issues(value: int, action: type) -> None:
-    p = make_param_store()
-    p.set("COM_OBL_ACT", value)
-    assert CommanderConfig.from_params(p).offboard_loss_action is action
 
 
 def test_auto_disarm_times_from_the_parameters() -> None:
