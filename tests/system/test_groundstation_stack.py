@@ -188,6 +188,7 @@ def poll(gcs: Gcs, condition: Callable[[dict[str, Any]], bool], timeout_s: float
 
 def test_flight_takeoff_goto_hold_rtl(flight_gcs: Gcs) -> None:
     g = flight_gcs
+    poll(g, lambda s: s.get("prearm_ok") is True)  # the EKF's checks (about 10.4 s of sim time)
     ok(g("arm"))
     assert status(g)["armed"] is True
     ok(g("takeoff", "3"))

@@ -131,7 +131,8 @@ def test_mavproxy_params_wp_load_arm_auto_mission_lands_on_rtl(tmp_path: Path) -
             assert landed_disarmed, f"reached {reached}; MAVProxy:\n{mpx.output()[-3000:]}"
             pos = watch.recv("GLOBAL_POSITION_INT", 5.0)
             assert pos is not None and abs(pos.relative_alt) < 500  # mm: on the ground at home
-            assert abs(pos.lat - 473977420) < 30 and abs(pos.lon - 85455940) < 40
+            # the EKF's position (GPS noise about 1 m, time-correlated): within 1.5 m of home
+            assert abs(pos.lat - 473977420) < 135 and abs(pos.lon - 85455940) < 200
             assert "AP: Disarmed" in mpx.output() or mpx.wait_for("DISARMED", 10.0)
         finally:
             mpx.close()

@@ -113,7 +113,15 @@ def fly(c: VehicleClient) -> None:
     c.disarm(force=True)
     c.clear_mission()
     assert c.wait_until(lambda s: s.armed is False, 10.0)
-    c.arm()
+    deadline = time.monotonic() + 60.0
+    while True:  # the EKF's pre-arm checks (GPS held 10 s of sim time) may still fail after the fuzz
+        try:
+            c.arm()
+            break
+        except Exception:
+            if time.monotonic() > deadline:
+                raise
+            c.pump(0.5)
     c.takeoff(5.0)
     assert c.wait_until(lambda s: s.position is not None and s.position.alt_rel_m > 3.0, 60.0), c.snapshot
     c.land()

@@ -119,11 +119,13 @@ def test_ground_station_gone_and_back(tmp_path: Path) -> None:
             take_off(c)
         time.sleep(4.0)  # GIVEN the ground station gone for longer than COM_DL_LOSS_T
         log = st.log_text()
-        assert "GCS link lost" in log and "Failsafe: rtl" in log  # THEN the vehicle says so and returns
+        assert "GCS link lost" in log and "RTL" in log  # THEN the vehicle says so and returns (Hold first)
         texts: list[str] = []
         with client(st, texts) as c:  # WHEN a ground station comes back, THEN it is served at once
             assert c.wait_until(lambda s: s.mode is not None and s.position is not None, 5.0)
-            assert c.snapshot.mode in ("RTL", "LAND", "AUTO.RTL", "AUTO.LAND"), c.snapshot.mode
+            # the failsafe's mode; at --speed 5 the return from near home may already have ended (READY, disarmed)
+            assert c.snapshot.mode in ("HOLD", "RTL", "LAND", "AUTO.LOITER", "AUTO.RTL", "AUTO.LAND", "READY"), \
+                c.snapshot.mode
             assert c.param_get("NAV_DLL_ACT").value == 2
             assert c.wait_until(lambda s: s.armed is False, 120.0), c.snapshot  # AND the RTL ends on the ground
-    assert "ground-station heartbeats are back" in st.log_text()
+    assert "GCS connection regained" in st.log_text()
