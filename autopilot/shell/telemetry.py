@@ -434,7 +434,6 @@ class MessageFactory:
         if snap.sim_alive:
             health |= _IMU_BITS | _S.MAV_SYS_STATUS_SENSOR_BATTERY | _CONTROL_BITS
         voltage_mv, current_ca, remaining = 0, -1, -1
-        present = SENSORS_PRESENT
         if st is not None:
             if st.ekf_in_use:
                 present, enabled, health = _follow_estimator(st, present, enabled, health, snap.sim_alive)
