@@ -537,7 +537,8 @@ class MissionClient(_Commands):
         except ProtocolTimeoutError as exc:
             ident = self._require_identity()
             self.mav.mission_ack_send(ident.sysid, ident.compid, MAV_MISSION_OPERATION_CANCELLED, mission_type)
-            raise ProtocolTimeoutError(f"{exc}; the vehicle keeps its old list") from None
+            kind = {MAV_MISSION_TYPE_MISSION: "mission", 1: "fence", 2: "rally points"}.get(mission_type, "list")
+            raise ProtocolTimeoutError(f"{exc}; the vehicle keeps its old {kind}") from None
 
     def _item_from_msg(self, m: Any) -> MissionItem:
         if m.get_type() == "MISSION_ITEM_INT":

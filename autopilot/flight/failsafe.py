@@ -501,7 +501,9 @@ class FailsafeMachine:
         delayed = FailsafeAction.NONE
         # The Hold delay is for leaving normal flight (or continuing the delay); a failsafe that escalates an
         # action already taken (RTL, then an emergency Land) acts at once.
+        # No Hold delay without a position to hold (PX4 descends at once when the position is lost).
         delaying = (selected is not None and action in _DELAYED and not selected.activated
+                    and selected.cause is not Condition.POSITION
                     and self._delay_left_s > 0.0
                     and (self._effective <= FailsafeAction.WARN or self._effective_delayed is not FailsafeAction.NONE))
         if delaying:

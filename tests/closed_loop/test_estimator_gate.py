@@ -59,7 +59,7 @@ def test_gps_loss_in_flight_makes_the_position_invalid_and_lands(airframe: Airfr
     lost_at = f.t
     f.run_until(lambda s: s.mode is FlightMode.LAND, 8.0)
     assert 4.0 <= f.t - lost_at <= 6.0
-    assert "Position estimate lost (no GPS aiding): landing" in f.texts()
+    assert any(t.startswith("Failsafe") and "Position lost" in t for t in f.texts()), f.texts()
     assert not f.core.status().estimator.pos_horiz_valid
     f.run_until(lambda s: s.landed_state is MavLandedState.ON_GROUND, 30.0)
     assert abs(f.plant.state.pos_ned_m[2]) < 0.05

@@ -137,7 +137,11 @@ def arm_and_take_off(c: GcsClient, alt_m: float) -> None:
     wait_armable(c)
     ack = c.command(m2.MAV_CMD_COMPONENT_ARM_DISARM, [1])
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED, ack
-    ack = c.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [alt_m])
+    # the PX4 personality (the default) reads NAV_TAKEOFF's altitude as AMSL, as PX4 does
+    pos = c.recv("GLOBAL_POSITION_INT", 10.0)
+    assert pos is not None, "no GLOBAL_POSITION_INT"
+    home_amsl_m = (pos.alt - pos.relative_alt) / 1000.0
+    ack = c.command(m2.MAV_CMD_NAV_TAKEOFF, [math.nan] * 6 + [home_amsl_m + alt_m])
     assert ack is not None and ack.result == m2.MAV_RESULT_ACCEPTED, ack
     assert c.recv("LOCAL_POSITION_NED", 60.0, cond=lambda m: m.z < -(alt_m - 0.3)) is not None, "no climb"
     assert c.wait_heartbeat(lambda h: px4_sub_mode(h) == SUB_HOLD, timeout_s=60.0) is not None

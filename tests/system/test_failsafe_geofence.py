@@ -223,8 +223,10 @@ def test_polygon_fence_breach_holds_within_half_a_second_and_10_m(tmp_path: Path
         crossed = crossing_ms(pos, 50.0)
         assert fs, "no FENCE_STATUS breach"
         assert fs[0].breach_type == m2.FENCE_BREACH_BOUNDARY and fs[0].breach_count == before.breach_count + 1
-        # breach_time is whole ms and the crossing is interpolated between telemetry samples: a frame (4 ms) of slack
-        assert -4.0 <= fs[0].breach_time - crossed <= 500.0, (fs[0].breach_time, crossed)
+        # breach_time is whole ms and the crossing is interpolated between telemetry samples; the fence is checked
+        # around home, LOCAL_POSITION_NED is around the EKF origin (home is set from the estimate, a few dm away):
+        # at 4 m/s that is up to about 0.2 s of slack before the crossing
+        assert -250.0 <= fs[0].breach_time - crossed <= 500.0, (fs[0].breach_time, crossed)
         texts = [m for m in got if m.get_type() == "STATUSTEXT" and "Geofence" in m.text]
         assert texts and texts[0].severity <= m2.MAV_SEVERITY_CRITICAL, [m.text for m in texts]
         overshoot = max(m.x for m in pos) - 50.0
@@ -254,7 +256,8 @@ def test_max_altitude_breach(tmp_path: Path) -> None:
         pos = [m for m in got if m.get_type() == "LOCAL_POSITION_NED"]
         fs = [m for m in got if m.get_type() == "FENCE_STATUS" and m.breach_status == 1]
         assert fs and fs[0].breach_type == m2.FENCE_BREACH_MAXALT
-        assert -4.0 <= fs[0].breach_time - crossing_ms(pos, 10.0, axis="z") <= 500.0
+        # (home vs the EKF origin, as above: home's height is a few cm off the origin's)
+        assert -250.0 <= fs[0].breach_time - crossing_ms(pos, 10.0, axis="z") <= 500.0
         assert max(-m.z for m in pos) <= 12.0
 
 

@@ -299,8 +299,9 @@ def test_position_loss_with_hysteresis_lands() -> None:
     f.run(12.0, lambda t: replace(FLYING, pos_horiz_accuracy_m=8.0))       # not yet below 5 m: still lost
     f.run(15.0, lambda t: replace(FLYING, pos_horiz_accuracy_m=2.0))       # regained
     cmds = f.commands()
-    assert [a for _, a in cmds] == [FailsafeAction.HOLD, FailsafeAction.LAND]
-    assert cmds[1][0] == pytest.approx(10.0, abs=0.05)
+    # no Hold delay without a position to hold: Land at once when it is lost (at 5 s), as PX4 descends
+    assert [a for _, a in cmds] == [FailsafeAction.LAND]
+    assert cmds[0][0] == pytest.approx(5.0, abs=0.05)
     assert f.texts().count("Position estimate lost") == 1
     assert f.texts().count("Position estimate regained") == 1
 
